@@ -260,3 +260,28 @@ def test_lift_off_to_microns_and_crash_back_into_the_disk(flying):
     assert air[:50].min() < 0.0                     # lifting fast: squeeze suction
     assert clearance[-1] < 0.0 and np.all(contact[t > 250e-6] > 0.0)
     assert np.all(contact[clearance > tb.hdi.contact.onset] == 0.0)
+
+
+def test_a_head_slap_corner_landing_at_metres_per_second_never_fails(flying):
+    """The landing after a lift-off in the coupled case II run (pitch -32 mrad, roll 3 mrad: the leading-edge corner
+    first) falling at 4.5 m/s from 1.5 um above the disk to 0.75 um into it, in 0.1 us steps. Limit case: the squeeze
+    film cushions (air force > 0, rising as the corner closes in) and past contact the Greenwood-Williamson force
+    grows with the penetration; the pressure solve must not fail (BDF2 -> backward Euler fallback, line search,
+    node-wise positivity bound), every load stays finite."""
+    tb, eq = flying
+    nodes = tb.bearing.cells.nodes
+    tilt = np.array([0.0, -32e-3, 3e-3])
+    lowest = float(nodes.spacing(Attitude.from_array(tilt)).min())     # clearance of the lowest point at h_ref = 0
+    state = tb.start(Attitude(1.5e-6 - lowest, tilt[1], tilt[2]), tb.bearing.solve(Attitude(1.5e-6 - lowest, tilt[1],
+                                                                                              tilt[2])).P)
+    seen = []
+    for k in range(1, 6):
+        a = Attitude(1.5e-6 - 4.5 * 0.1e-6 * k - lowest, tilt[1], tilt[2])
+        state = tb.advance(state, a, 0.1e-6)
+        loads = tb.loads(state)
+        assert np.all(np.isfinite(loads.total)) and np.all(np.isfinite(state.P)) and state.P.min() > 0
+        seen.append((state.min_clearance, loads.air[0], loads.hdi.contact[0]))
+    clearance, air, contact = np.array(seen).T
+    assert clearance[-1] < -0.7e-6 and np.all(np.diff(clearance) < 0)
+    assert air[0] > 0 and air[1] > air[0]
+    assert contact[-1] > contact[-2] > 0.0

@@ -44,12 +44,17 @@ iterate when
    ``refresh_motion`` times the current minimum clearance at some corner of the slider, or the
    time coefficient alpha changed by more than 30 %;
 2. an iteration contracts by less than ``refresh_rate`` (|dP_k| > refresh_rate |dP_(k-1)|),
-   ``max_chord`` iterations have not converged, or the correction had to be damped to keep the
-   pressure positive (P never drops below a tenth of its value in one iteration);
+   ``max_chord`` iterations have not converged, a node's correction had to be bounded to keep the
+   pressure positive (node-wise, P never drops below a tenth of its value in one iteration), or a
+   chord correction did not reduce |R| (it is then discarded);
 
-so far from the kept point the iteration becomes a damped Newton method. A sub-step that has not
-converged after ``max_iterations`` iterations is split in two (at most ``max_bisections``
-levels) before a TransientConvergenceError. Because the refresh point (P, attitude, alpha) is
+so far from the kept point the iteration becomes Newton's method, globalized by backtracking on
+|R| (halving the correction until |R| decreases). BDF2 is not positivity preserving: when its
+discrete solution would need a non-positive pressure (a corner landing at metres per second, a
+film opening fast), the bounded iteration stalls; the sub-step is then taken with backward Euler
+(alpha = 1/dtau, history = (PH)^n / dtau; its upwinded matrix keeps P > 0), counted in
+``euler_steps``. A sub-step that converges with neither scheme in ``max_iterations`` iterations is split in
+two (at most ``max_bisections`` levels) before a TransientConvergenceError. Because the refresh point (P, attitude, alpha) is
 part of the state and factorizations are rebuilt from it when not cached (the cache key is
 unique to the instance, so a state deserialized elsewhere rebuilds its own),
 the result of a step is a deterministic function of (state, input): restoring a saved state
@@ -103,15 +108,16 @@ def _fk_piece(coef, D):
     return a * D + b + c / D + e / D**2, a - c / D**2 - 2.0 * e / D**3
 
 
-def _continuous_fukui_kaneko(D):
+def _continuous_fukui_kaneko(D, derivative=True):
     """Fukui-Kaneko Q with the fit's jumps at D = 5 and 0.15 (0.14 % and 0.27 % of Q_P) blended out.
 
     Within |ln(D / D_b)| < FK_BLEND / 2 of a piece boundary D_b, Q_P = (1 - w) Q_lower + w Q_upper
     with the smoothstep weight w = 3s^2 - 2s^3 of s = ln(D/D_b)/FK_BLEND + 1/2; elsewhere it is
     flow_factor.poiseuille_flow_rate. A discontinuous residual stalls Newton's method when a face's
     D sits on a boundary (seen in coupled shock runs), so the transient bearing uses this form.
+    Returns (Q, dQ/dD), dQ/dD None unless ``derivative``.
     """
-    q, dq = poiseuille_flow_rate(D)
+    q, dq = poiseuille_flow_rate(D, derivative)
     for (bound, upper), (_, lower) in zip(FUKUI_KANEKO_FIT[:-1], FUKUI_KANEKO_FIT[1:]):
         m = np.flatnonzero((D > bound * _BLEND_LO) & (D < bound * _BLEND_HI))
         if not m.size:
@@ -119,13 +125,14 @@ def _continuous_fukui_kaneko(D):
         d = D[m]
         sm = np.log(d / bound) / FK_BLEND + 0.5
         w = sm * sm * (3.0 - 2.0 * sm)
-        dw = 6.0 * sm * (1.0 - sm) / (FK_BLEND * d)
         qu, dqu = _fk_piece(upper, d)
         ql, dql = _fk_piece(lower, d)
         q[m] = (1.0 - w) * ql + w * qu
-        dq[m] = (1.0 - w) * dql + w * dqu + dw * (qu - ql)
+        if derivative:
+            dw = 6.0 * sm * (1.0 - sm) / (FK_BLEND * d)
+            dq[m] = (1.0 - w) * dql + w * dqu + dw * (qu - ql)
     Q = 6.0 * q / D
-    return Q, 6.0 * dq / D - Q / D
+    return Q, (6.0 * dq / D - Q / D if derivative else None)
 
 
 def continuous_flow_factor(name: str | FlowFactor) -> FlowFactor:
@@ -341,6 +348,11 @@ class TransientBearing:
         try:
             return self._substep(s, a_end, dt)
         except TransientConvergenceError:
+            try:   # BDF2 is not positivity preserving; backward Euler (an M-matrix step) is
+                s1 = self._substep(s, a_end, dt, order=1)
+                return replace(s1, counters={**s1.counters, "euler_steps": s1.counters.get("euler_steps", 0) + 1})
+            except TransientConvergenceError:
+                pass
             if depth >= self.settings.max_bisections:
                 raise
             s = replace(s, counters={**s.counters, "bisections": s.counters.get("bisections", 0) + 1})
@@ -348,14 +360,17 @@ class TransientBearing:
             s = self._substep_or_bisect(s, mid, dt / 2, depth + 1)
             return self._substep_or_bisect(s, a_end, dt / 2, depth + 1)
 
-    def _substep(self, s: TransientState, a_end: np.ndarray, dt: float) -> TransientState:
+    def _substep(self, s: TransientState, a_end: np.ndarray, dt: float, order: int = 2) -> TransientState:
         b, cfg = self.bearing, self.settings
         att = Attitude.from_array(a_end)
         Hf, Hc, h_node = b.spacing_fields(att)
-        r = dt / s.dt_last if s.dt_last > 0 else 1.0
         dtau = self.omega * dt
-        alpha = (1 + 2 * r) / ((1 + r) * dtau)
-        history = ((1 + r) * s.PH - r * r / (1 + r) * s.PH_old) / dtau
+        if order == 2:
+            r = dt / s.dt_last if s.dt_last > 0 else 1.0
+            alpha = (1 + 2 * r) / ((1 + r) * dtau)
+            history = ((1 + r) * s.PH - r * r / (1 + r) * s.PH_old) / dtau
+        else:
+            alpha, history = 1.0 / dtau, s.PH / dtau
         term = TimeTerm(b.sigma, alpha, history)
         mask = self._mask
         counters = dict(s.counters)
@@ -372,35 +387,58 @@ class TransientBearing:
         P = np.maximum(P, 0.5 * s.P)
         k = total = 0
         last = math.inf
+        stalled_at = None
+        fresh = False                    # the kept Jacobian was built at the current iterate
         tol = cfg.tolerance * max(1.0, float(P.max()))
+        R, _ = b.residual_jacobian(P, Hf, Hc, term, jacobian=False)
+        rnorm = float(np.linalg.norm(R))
         while True:
             k += 1
             total += 1
-            R, _ = b.residual_jacobian(P, Hf, Hc, term, jacobian=False)
             dP = lu.solve(-R)
             counters["chord_iterations"] += 1
             step = float(np.max(np.abs(dP))) if dP.size else 0.0
             if not math.isfinite(step):
                 raise TransientConvergenceError(f"the pressure correction is not finite at t = {s.time + dt:.9g} s")
             Pu = P[mask]
-            low = dP < -0.9 * Pu
-            damping = min(1.0, float(np.min(-0.9 * Pu[low] / dP[low]))) if np.any(low) else 1.0
-            P = P.copy()
-            P[mask] = Pu + damping * dP
             rate = step / last if math.isfinite(last) else 1.0   # observed contraction: leaves ~ rate * step
-            if damping == 1.0 and (step <= tol or (rate < 0.5 and rate * step <= tol)):
+            if (step <= tol or (rate < 0.5 and rate * step <= tol)) and not np.any(dP < -0.9 * Pu):
+                P = P.copy()
+                P[mask] = Pu + dP
                 break
+            lam = 1.0
+            while True:   # backtracking on |R| for Newton steps (chord steps are judged below)
+                trial = P.copy()
+                trial[mask] = np.maximum(Pu + lam * dP, 0.1 * Pu)
+                R_t, _ = b.residual_jacobian(trial, Hf, Hc, term, jacobian=False)
+                rnorm_t = float(np.linalg.norm(R_t))
+                if not fresh or rnorm_t <= (1.0 - 1e-4 * lam) * rnorm or lam < 1.0 / 32:
+                    break
+                lam *= 0.5
+                counters["line_search"] = counters.get("line_search", 0) + 1
+            clipped = bool(np.any(Pu + lam * dP < 0.1 * Pu))
             if total >= cfg.max_iterations:
                 raise TransientConvergenceError(
                     f"the bearing step to t = {s.time + dt:.9g} s did not converge: |dP| = {step:.3g} after {total} "
                     f"iterations ({counters['factorizations']} factorizations so far)")
-            if damping < 1.0 or step > cfg.refresh_rate * last or k >= cfg.max_chord:
+            if not fresh and rnorm_t >= rnorm:
+                # a chord step that does not reduce the residual is discarded: a Newton step from P instead
+                jac = self._refactor(P, att, alpha, counters)
+                lu, S = self._factors(jac)
+                fresh, last, k = True, math.inf, 0
+                continue
+            if clipped and stalled_at is not None and step > 0.5 * stalled_at:
+                raise TransientConvergenceError(
+                    f"the bearing step to t = {s.time + dt:.9g} s stalls at the positivity bound of the pressure "
+                    f"(|dP| = {step:.3g} twice after fresh Jacobians)")
+            stalled_at = step if clipped and fresh else None
+            P, R, rnorm = trial, R_t, rnorm_t
+            if clipped or lam < 1.0 or step > cfg.refresh_rate * last or k >= cfg.max_chord:
                 jac = self._refactor(P, att, alpha, counters)   # refresh rule 2: a Newton step from here
                 lu, S = self._factors(jac)
-                last = math.inf
-                k = 0
+                fresh, last, k = True, math.inf, 0
             else:
-                last = step
+                fresh, last = False, step
         PH = P * Hc.ravel()
         counters["substeps"] += 1
         return replace(s, time=s.time + dt, attitude=a_end, P=P, PH=PH, P_old=s.P, PH_old=s.PH,

@@ -20,7 +20,7 @@ models are written in the local inverse Knudsen number D = (sqrt(pi)/2) h / lamb
   term turns Q_P negative; there we continue it with the free-molecular asymptote of plane
   Poiseuille flow, Q_P(D) = Q_P(0.01) + ln(0.01/D)/sqrt(pi), continuous at D = 0.01.
 
-Each model returns Q and dQ/dD (for the Newton Jacobian). ``fukui-kaneko`` is the default.
+Each model returns Q and dQ/dD (for the Newton Jacobian; None when called with derivative=False). ``fukui-kaneko`` is the default.
 """
 from __future__ import annotations
 
@@ -45,58 +45,61 @@ class FlowFactorError(ValueError):
     """Unknown slip model name."""
 
 
-def _continuum(D):
-    return np.ones_like(D), np.zeros_like(D)
+def _continuum(D, derivative=True):
+    return np.ones_like(D), (np.zeros_like(D) if derivative else None)
 
 
-def _first_order(D):
+def _first_order(D, derivative=True):
     c = 3.0 * SQRT_PI  # 6 Kn = 3 sqrt(pi) / D
-    return 1.0 + c / D, -c / D**2
+    return 1.0 + c / D, (-c / D**2 if derivative else None)
 
 
-def _second_order(D):
+def _second_order(D, derivative=True):
     c1, c2 = 3.0 * SQRT_PI, 1.5 * math.pi  # 6 Kn, 6 Kn^2 = 1.5 pi / D^2
-    return 1.0 + c1 / D + c2 / D**2, -c1 / D**2 - 2.0 * c2 / D**3
+    return 1.0 + c1 / D + c2 / D**2, (-c1 / D**2 - 2.0 * c2 / D**3 if derivative else None)
 
 
-def poiseuille_flow_rate(D) -> tuple[np.ndarray, np.ndarray]:
-    """Fukui-Kaneko Poiseuille flow rate Q_P(D) and dQ_P/dD (the fit above, dimensionless)."""
+def poiseuille_flow_rate(D, derivative: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+    """Fukui-Kaneko Poiseuille flow rate Q_P(D) and dQ_P/dD (None unless ``derivative``), dimensionless."""
     D = np.asarray(D, float)
     q = np.empty_like(D)
-    dq = np.empty_like(D)
-    done = np.zeros(D.shape, bool)
+    dq = np.empty_like(D) if derivative else None
+    upper = math.inf
     for lower, (a, b, c, e) in FUKUI_KANEKO_FIT:
-        m = (D >= lower) & ~done
+        m = np.flatnonzero((D >= lower) & (D < upper))
+        upper = lower
         d = D[m]
-        q[m] = a * d + b + c / d + e / d**2
-        dq[m] = a - c / d**2 - 2.0 * e / d**3
-        done |= m
-    m = ~done
-    if np.any(m):
+        r = 1.0 / d
+        q[m] = a * d + b + r * (c + e * r)
+        if derivative:
+            dq[m] = a - r * r * (c + 2.0 * e * r)
+    m = np.flatnonzero(D < _FK_DMIN)
+    if m.size:
         a, b, c, e = FUKUI_KANEKO_FIT[-1][1]
         q_min = a * _FK_DMIN + b + c / _FK_DMIN + e / _FK_DMIN**2
         d = D[m]
         q[m] = q_min + np.log(_FK_DMIN / d) / SQRT_PI
-        dq[m] = -1.0 / (SQRT_PI * d)
+        if derivative:
+            dq[m] = -1.0 / (SQRT_PI * d)
     return q, dq
 
 
-def _fukui_kaneko(D):
-    qp, dqp = poiseuille_flow_rate(D)
+def _fukui_kaneko(D, derivative=True):
+    qp, dqp = poiseuille_flow_rate(D, derivative)
     q = 6.0 * qp / D
-    return q, 6.0 * dqp / D - q / D
+    return q, (6.0 * dqp / D - q / D if derivative else None)
 
 
 @dataclass(frozen=True)
 class FlowFactor:
-    """A named flow-factor model: ``model(D) -> (Q, dQ/dD)`` on arrays."""
+    """A named flow-factor model: ``model(D, derivative) -> (Q, dQ/dD or None)`` on arrays."""
 
     name: str
     model: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
     reference: str
 
-    def __call__(self, D):
-        return self.model(np.asarray(D, float))
+    def __call__(self, D, derivative: bool = True):
+        return self.model(np.asarray(D, float), derivative)
 
 
 FLOW_FACTORS = {

@@ -55,20 +55,22 @@ class SchemeError(ValueError):
     """Unknown convection scheme name."""
 
 
-def _scheme_exponential(x):
-    """A(x) = x/(e^x - 1) and A'(x), x >= 0."""
+def _scheme_exponential(x, derivative=True):
+    """A(x) = x/(e^x - 1) and A'(x) (None unless ``derivative``), x >= 0."""
     xs = np.minimum(x, 700.0)
     small = xs < 1e-5
     em1 = np.expm1(np.where(small, 1.0, xs))
     a = np.where(small, 1.0 - 0.5 * xs, xs / em1)
+    if not derivative:
+        return a, None
     da = np.where(small, -0.5 + xs / 6.0, a * (1.0 / np.where(small, 1.0, xs) - 1.0 - 1.0 / em1))
     return a, da
 
 
-def _scheme_power_law(x):
-    """A(x) = max(0, (1 - 0.1 x)^5) and A'(x), x >= 0."""
+def _scheme_power_law(x, derivative=True):
+    """A(x) = max(0, (1 - 0.1 x)^5) and A'(x) (None unless ``derivative``), x >= 0."""
     t = np.maximum(0.0, 1.0 - 0.1 * x)
-    return t**5, -0.5 * t**4
+    return t**5, (-0.5 * t**4 if derivative else None)
 
 
 _SCHEME_FUNCS = {"exponential": _scheme_exponential, "power-law": _scheme_power_law}
@@ -262,13 +264,13 @@ class AirBearing:
         pf = 0.5 * (pa + pb)
         H = H_face
         Dk = self.D0 * pf * H
-        Q, dQ = self.flow_factor(Dk)
+        Q, dQ = self.flow_factor(Dk, jacobian)
         H3 = H**3
         gamma = Q * pf * H3
         Dc = gamma * f.w_over_d
         F = f.lam_w * H
         xpe = np.abs(F) / Dc
-        A, dA = self._A(xpe)
+        A, dA = self._A(xpe, jacobian)
         T = Dc * A + np.maximum(-F, 0.0)
         diff = pa - pb
         J = F * pa + T * diff
