@@ -1,4 +1,4 @@
-"""The Structure FMU: a reduced second-order model integrated by Newmark average acceleration.
+"""The Structure FMU: a reduced second-order model integrated by the generalized-alpha method.
 
 Per communication step [t, t + h] the slave solves
 
@@ -6,10 +6,14 @@ Per communication step [t, t + h] the slave solves
 
 with the inputs taken as their end-of-step values (docs/interface.md, "Time convention"), and
 outputs the absolute port kinematics y0 + Cq q + Cv q' (static attitude, design ramp clearance).
-The factorization is kept while h is unchanged. State: (q, q', q'') and the time.
+The integrator (newmark.py) is Newmark average acceleration for integrator.rho_infinity = 1 and
+generalized-alpha below it (default 0.8: modes the step cannot resolve, such as a stiff contact
+at a slider corner, are damped rather than left ringing). The factorization is kept while h is
+unchanged. State: (q, q', q'', load at the state's time) and the time.
 """
 from __future__ import annotations
 
+import math
 from pathlib import Path
 
 import numpy as np
@@ -49,6 +53,9 @@ _EXTRA = (
     Var("structure.model", "parameter", None,
         "Embedded reduced model (fe-aluminum, fe-rigid: the reduced FE drive; lumped-aluminum, lumped-rigid) "
         "or a path to a .npz reduced model", "fe-aluminum", "String"),
+    Var("integrator.rho_infinity", "parameter", "1",
+        "High-frequency spectral radius of the generalized-alpha integrator: 1 is average acceleration "
+        "(no numerical damping); < 1 damps modes the step cannot resolve (stiff contacts)", 0.8),
     Var("structure.dof", "calculatedParameter", None, "Number of generalized coordinates of the loaded model", None, "Integer"),
 )
 
@@ -107,7 +114,8 @@ def resolve_model(name: str, resources: str | None) -> ReducedModel:
 
 
 class StructureSlave(ContractSlave):
-    DESCRIPTION = ("Reduced HDD structure (M q'' + C q' + K q = B u) integrated by Newmark average acceleration; "
+    DESCRIPTION = ("Reduced HDD structure (M q'' + C q' + K q = B u) integrated by the generalized-alpha method "
+                   "(integrator.rho_infinity; 1 = Newmark average acceleration); "
                    "ports per docs/interface.md, SI units, z from the disk toward the top slider.")
     VARIABLES = _contract_vars() + _EXTRA
     STATE_FIELDS = ("state",)
@@ -126,7 +134,11 @@ class StructureSlave(ContractSlave):
         if not v["ramp.clearance"] > 0.0:
             raise ValueError(f"ramp.clearance = {v['ramp.clearance']!r} m must be positive")
         m = self.model
-        self.integrator = NewmarkIntegrator(m.M, m.C, m.K)
+        rho = v["integrator.rho_infinity"]
+        if not (math.isfinite(rho) and 0.0 <= rho <= 1.0):
+            raise ValueError(f"integrator.rho_infinity = {rho!r} must be in [0, 1] (1: average acceleration, "
+                             "no numerical damping; 0.8-0.9 damps unresolved contact modes)")
+        self.integrator = NewmarkIntegrator(m.M, m.C, m.K, rho_inf=rho)
         self._in_cols = [(m.input_index(col), name, offset) for col, (name, offset) in _LOADS.items()]
         self._base_col = m.input_index("base.acceleration")
         self._out_rows = [(out, m.output_index(row), offset) for out, (row, offset) in _KINEMATICS.items()]
@@ -134,7 +146,7 @@ class StructureSlave(ContractSlave):
         self.values["structure.dof"] = m.n
         x = np.zeros(m.n)
         force = self._load(self.time)
-        self.state = NewmarkState(x, np.zeros(m.n), self.integrator.initial_acceleration(x, x, force))
+        self.state = NewmarkState(x, np.zeros(m.n), self.integrator.initial_acceleration(x, x, force), force)
         self._write_outputs()
 
     def _load(self, t: float) -> np.ndarray:
