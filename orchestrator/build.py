@@ -46,9 +46,19 @@ def embedded_structures(folder: Path) -> None:
         reduced_model(variant).save(folder / f"fe-{variant}.npz")
 
 
+def quasistatic_table(folder: Path) -> None:
+    """The quasi-static bearing's table for its default parameters (cached) as resources/models/."""
+    from fmus.airbearing.quasistatic import BearingSetup, TableAxes, cached_table
+    from fmus.airbearing.quasistatic_slave import TABLE_RESOURCE
+
+    cached_table(BearingSetup(), TableAxes(), progress=True).save(folder / TABLE_RESOURCE)
+
+
 RECIPES = {
     "structure": FmuRecipe("HddStructure", "structure.slave", "StructureSlave", resources=embedded_structures),
     "linear": FmuRecipe("LinearBearing", "airbearing.linear_slave", "LinearBearingSlave"),
+    "quasistatic": FmuRecipe("QuasiStaticBearing", "airbearing.quasistatic_slave", "QuasiStaticBearingSlave",
+                             resources=quasistatic_table),
     "reynolds": FmuRecipe("ReynoldsBearing", "airbearing.reynolds_slave", "ReynoldsBearingSlave"),
 }
 
