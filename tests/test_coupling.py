@@ -18,6 +18,7 @@ import pytest
 from fmus.airbearing.linear import DEFAULT_DAMPING, DEFAULT_STIFFNESS
 from fmus.structure.lumped import lumped_drive
 from fmus.structure.newmark import NewmarkIntegrator, NewmarkState
+from fmus.structure.slave import StructureSlave
 from fmus.structure.shock import ShockPulse
 from orchestrator.cases import Case, Shock
 from orchestrator.coupling import CouplingSettings
@@ -30,14 +31,16 @@ CASE = Case("II", "aluminum base, no ramp", "lumped-aluminum", ramp=False, shock
 
 
 def monolithic(t_end: float, dt: float, shock: Shock) -> dict[str, np.ndarray]:
-    """Structure + linear bearing as one linear system, Newmark average acceleration."""
+    """Structure + linear bearing as one linear system, the Structure FMU's integrator (generalized-alpha at its
+    default integrator.rho_infinity): the bearing load enters the alpha_f-weighted equilibrium like any load."""
     m = lumped_drive("aluminum")
     Ba, Ca = m.B[:, :3], m.Cq[:3]
     K = m.K + Ba @ DEFAULT_STIFFNESS @ Ca
     C = m.C + Ba @ DEFAULT_DAMPING @ Ca
     pulse = ShockPulse(shock.pulse, shock.amplitude_g, shock.width, shock.start)
-    integ = NewmarkIntegrator(m.M, C, K)
-    state = NewmarkState.at_rest(m.n)
+    rho_inf = next(v.start for v in StructureSlave.VARIABLES if v.name == "integrator.rho_infinity")
+    integ = NewmarkIntegrator(m.M, C, K, rho_inf=rho_inf)
+    state = NewmarkState(np.zeros(m.n), np.zeros(m.n), np.zeros(m.n), np.zeros(m.n))
     n = int(round(t_end / dt))
     out = {"slider.flying_height": [11.2e-9], "disk.displacement": [0.0], "bearing.force": [24.5e-3]}
     for k in range(n):
@@ -66,7 +69,7 @@ def test_strong_coupling_reproduces_the_monolithic_solution(built_fmus, tmp_path
     ref = monolithic(t_end, dt, SHORT)
     got = cosim(built_fmus, tmp_path, dt, t_end, mode="strong", acceleration=accel, tolerance=1e-11)
     for name in ("slider.flying_height", "disk.displacement", "bearing.force"):
-        assert rel_error(got[name], ref[name], ref[name]) < 1e-6, name
+        assert rel_error(got[name], ref[name], ref[name]) < 2e-8, name   # timeseries.csv keeps 10 digits
 
 
 def test_loose_coupling_error_shrinks_at_first_order(built_fmus, tmp_path):

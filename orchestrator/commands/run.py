@@ -13,7 +13,7 @@ def register(subparsers) -> None:
                                           "coupling of the structure and bearing FMUs.")
     p.add_argument("--case", default="all", help="I (rigid base), II (aluminum base), III (with ramp) or all (default)")
     p.add_argument("--bearing", default=None,
-                   help="reynolds (default: the dynamic Reynolds air bearing), linear, or the path of a bearing FMU "
+                   help="reynolds (default: the dynamic Reynolds air bearing), quasistatic (tabulated steady bearing), linear, or the path of a bearing FMU "
                         "meeting docs/interface.md")
     p.add_argument("--structure", default=None, metavar="PATH.fmu",
                    help="a structure FMU meeting docs/interface.md (default: ours)")
