@@ -44,7 +44,8 @@ class CouplingSettings:
     tolerance: float = 1e-6           # relative interface residual
     max_iterations: int = 50
     predictor: str = "linear"         # linear | constant extrapolation of x from past steps
-    max_halvings: int = 4             # a step that does not converge is retried as two half steps, this deep
+    max_halvings: int = 8             # a step that does not converge is retried as two half steps, this deep
+    stall_window: int = 8             # halve early when the best residual has not improved over this many passes
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -57,6 +58,8 @@ class CouplingSettings:
             raise ValueError(f"max_iterations {self.max_iterations!r} must be at least 1")
         if self.max_halvings < 0:
             raise ValueError(f"max_halvings {self.max_halvings!r} must not be negative")
+        if self.stall_window < 2:
+            raise ValueError(f"stall_window {self.stall_window!r} must be at least 2 passes")
 
 
 @dataclass
@@ -149,7 +152,7 @@ class CoupledSystem:
         b_state = self.bearing.get_state()
         try:
             try:
-                return self._iterate(t, h, s_state, b_state)
+                return self._iterate(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
             except CouplingError:
                 if depth >= self.settings.max_halvings:
                     raise
@@ -165,12 +168,14 @@ class CoupledSystem:
             self.structure.free_state(s_state)
             self.bearing.free_state(b_state)
 
-    def _iterate(self, t: float, h: float, s_state, b_state) -> StepReport:
+    def _iterate(self, t: float, h: float, s_state, b_state, can_halve: bool = False) -> StepReport:
         acc = self.acceleration
         acc.start_step()
         x = self._predict()
         attitude_prev = None
         residual = np.inf
+        residuals: list[float] = []
+        window = self.settings.stall_window
         for k in range(1, self.settings.max_iterations + 1):
             if k > 1:
                 self.structure.set_state(s_state)
@@ -187,6 +192,14 @@ class CoupledSystem:
                 self._accept(x)
                 return StepReport(k, residual)
             attitude_prev = attitude
+            residuals.append(residual)
+            if (can_halve and len(residuals) > 2 * window
+                    and min(residuals[-window:]) >= min(residuals[:-window])):
+                # no progress over the last `window` passes (an impact the step cannot resolve): a
+                # shorter step, now, rather than the remaining passes
+                raise CouplingError(
+                    f"strong coupling stalls at t = {t + h:.9g} s (step {h:.3g} s): the relative interface "
+                    f"residual has not fallen below {min(residuals):.3g} in the last {window} of {k} passes")
             x = acc.update(x / self._x_scale, hx / self._x_scale) * self._x_scale
         raise CouplingError(
             f"strong coupling did not converge at t = {t + h:.9g} s after {self.settings.max_iterations} "
