@@ -13,7 +13,19 @@ NOTES = (
     "The drive is our own parametric model of a 5 mm, 2.5-inch drive, not the paper's ANSYS model: the "
     "paper gives neither the disk and floor thicknesses nor the bearing data, so peak displacements differ "
     "by the stiffness of those parts (docs/structure.md, docs/study.md). The air bearing is our femto design "
-    "flown at the paper's operating point (docs/airbearing.md)."
+    "flown at the paper's operating point (docs/airbearing.md). Case I: the rigid-base response is "
+    "quasi-static, so it scales with the disk's stiffness (our 0.635 mm glass disk moves 24 % less). "
+    "Cases II and III: our 0.8 mm floor without ribs, board or cover screws is softer than the paper's base; "
+    "the disk moves about 50 % more, and at the slider the suspension's inertial load and the disk moving away "
+    "from it demand a tensile bearing force of about 12 mN around 1.5 ms (the same run with the linear bearing, "
+    "which can pull), more than the design's sub-ambient suction (about 10 mN at 100-200 nm). So the slider "
+    "lifts off in case II too (the paper's held at about 300 nm), and since only the 24.5 mN preload spring "
+    "pulls it back (our suspension has no lift limiter) it separates by most of the disk's excursion "
+    "(tenths of a millimetre, not the paper's 6 um in case III) and lands back at metres per second, trailing "
+    "corner first, tilted by the disk's slope under it (tens of mrad): a head slap, resolved by step halving "
+    "down to h/256. The trends the paper reports (ramp contact near 1.2 ms in case III cutting the disk "
+    "displacement, clearance rising and the air bearing force falling under the positive shock, head-disk "
+    "contact in cases II and III only) are reproduced."
 )
 
 
