@@ -178,3 +178,31 @@ def test_nonphysical_intermolecular_parameters_are_named():
         Intermolecular(B=0.0)
     with pytest.raises(HdiParameterError, match=r"intermolecular\.A"):
         Intermolecular(A=-1e-19)
+
+
+def test_a_recessed_corner_tilted_into_the_disk_carries_contact():
+    """A slider whose trailing half is a 2 um-deep recess, pitched 20 mrad and rolled 14 mrad (the case II lift-off
+    attitude): its recessed trailing corner is driven 0.5 um into the disk while the pad stays microns clear.
+    Limit case: the corner must carry contact and push the y = 0 side up (roll moment < 0), exactly as the same
+    corner of a flat slider lifted by the recess depth does; and at a small tilt the recess never reaches the
+    disk, so the loads are those of the pad alone."""
+    L, W = 0.8e-3, 0.6e-3
+    design = design_from_dict({
+        "name": "recessed-trailing-half", "units": {"length": "mm", "depth": "um"},
+        "slider": {"length": L * 1e3, "width": W * 1e3, "thickness": 0.2, "mass": 1e-6,
+                   "pitch_inertia": 1e-13, "roll_inertia": 1e-13},
+        "base_depth": 2.0,
+        "regions": [{"name": "pad", "depth": 0.0, "polygon": [[0, 0], [L * 500, 0], [L * 500, W * 1e3], [0, W * 1e3]]}],
+    })
+    model = _model(design)
+    pitch, roll = 20e-3, 14e-3
+    h_ref = -0.5e-6 - 2.0e-6 + roll * W / 2      # recessed corner (x = L, y = 0) 0.5 um into the disk
+    tilted = Attitude(h_ref, pitch, roll)
+    assert model.min_clearance(tilted) == pytest.approx(-0.5e-6, abs=1e-9)
+    loads = model.loads(tilted)
+    assert loads.contact[0] > 0.0 and loads.contact[2] < 0.0
+    flat = _model(_flat_design(L, W)).loads(Attitude(h_ref + 2.0e-6, pitch, roll))
+    assert np.allclose(loads.contact, flat.contact, rtol=1e-9)     # the same corner, the pads clear in both
+    level = Attitude(5e-9, 0.0, 0.0)
+    pad_only = HdiModel(design, model.cells, depth_cutoff=math.inf).loads(level)
+    assert np.allclose(model.loads(level).intermolecular, pad_only.intermolecular, rtol=1e-12)

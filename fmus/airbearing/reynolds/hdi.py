@@ -68,7 +68,8 @@ from .design import SliderDesign
 from .operating import OperatingConditions
 from .spacing import Attitude, SurfaceSamples
 
-#: recess (m) beyond which a sub-cell cannot reach the disk (contact and intermolecular skipped)
+#: recess (m) beyond which a sub-cell reaches the disk only at large tilts: it joins the contact and
+#: intermolecular sums when a bound of its spacing at the current attitude falls below this
 DEPTH_CUTOFF = 0.5e-6
 _T_ASYMPTOTIC = -10.0    # below: asymptotic series of F_n
 _T_ZERO = 8.0            # above: F_3/2 < 4e-17, taken as zero
@@ -261,6 +262,17 @@ class HdiModel:
         self._near = SurfaceSamples(design, allc.x[near], allc.y[near])
         self._near_area = cells.area[near]
         self._arms = np.stack(self._near.sensitivities())            # (3, n): 1, L - x, y - W/2
+        # recessed sub-cells reach the disk only at large tilts (a corner landing after a lift-off):
+        # they join when a lower bound of their spacing, the lowest recess plus the attitude's plane at
+        # the slider's lowest corner, falls below the cutoff
+        self.depth_cutoff = depth_cutoff
+        far = np.flatnonzero(allc.static >= depth_cutoff)
+        self._far = SurfaceSamples(design, allc.x[far], allc.y[far])
+        self._far_area = cells.area[far]
+        self._far_arms = np.stack(self._far.sensitivities())
+        self._far_lowest = float(self._far.static.min()) if far.size else math.inf
+        self._corner_arms = np.array([[1.0, design.length - x, y - design.width / 2]
+                                      for x in (0.0, design.length) for y in (0.0, design.width)])
         self._velocity_for = None
         self._velocity = None
 
@@ -272,27 +284,37 @@ class HdiModel:
         """Minimum nodal spacing over the ABS (m; < 0 where the slider would penetrate the disk's mean plane)."""
         return float(self.cells.nodes.spacing(attitude).min())
 
+    def _samples(self, attitude: Attitude):
+        """(spacing, arms, area) of the sub-cells that can reach the disk at ``attitude``."""
+        h = self._near.spacing(attitude)
+        plane = float(np.min(self._corner_arms @ attitude.as_array()))
+        if self._far_lowest + plane >= self.depth_cutoff:
+            return h, self._arms, self._near_area
+        hf = self._far.spacing(attitude)
+        reach = np.flatnonzero(hf < self.depth_cutoff)
+        return (np.concatenate([h, hf[reach]]), np.concatenate([self._arms, self._far_arms[:, reach]], axis=1),
+                np.concatenate([self._near_area, self._far_area[reach]]))
+
     def loads(self, attitude: Attitude, stiffness: bool = False) -> HdiLoads:
         """Contact and intermolecular loads at ``attitude``; their 3x3 stiffness when asked."""
-        h = self._near.spacing(attitude)
-        arms = self._arms
+        h, arms, area = self._samples(attitude)
         contact = np.zeros(3)
         friction = area_c = 0.0
         K = np.zeros((3, 3))
         touching = np.flatnonzero(h < self.contact.onset)
         if touching.size:
             pc, dpc = self.contact.pressure(h[touching])
-            w = pc * self._near_area[touching]
+            w = pc * area[touching]
             contact = (arms[:, touching] * w).sum(axis=1)
             friction = self.contact.friction * float(w.sum())
-            area_c = float(self._near_area[touching][pc > 0].sum())
+            area_c = float(area[touching][pc > 0].sum())
             if stiffness:
                 a = arms[:, touching]
-                K -= np.einsum("in,jn,n->ij", a, a, dpc * self._near_area[touching])
+                K -= np.einsum("in,jn,n->ij", a, a, dpc * area[touching])
         pim, dpim = self.intermolecular.pressure(h)
-        inter = (arms * (pim * self._near_area)).sum(axis=1)
+        inter = (arms * (pim * area)).sum(axis=1)
         if stiffness:
-            K -= np.einsum("in,jn,n->ij", arms, arms, dpim * self._near_area)
+            K -= np.einsum("in,jn,n->ij", arms, arms, dpim * area)
         return HdiLoads(contact, inter, friction, area_c, K)
 
     def air_shear(self, attitude: Attitude, pressure: np.ndarray, conditions: OperatingConditions,
