@@ -5,7 +5,7 @@ port frequency responses by one sparse LU per frequency, eigenfrequencies by ARP
 the static response by a sparse solve. Tolerances are the issue's: port FRFs within 1 % up to
 20 kHz and 5 % up to 100 kHz, the lowest 20 eigenfrequencies within 0.5 %, the static response
 exact to round-off, reduced matrices symmetric with M and K positive definite.
-First on the generated grillage (fast), then on the FE drive (module-scoped, built once).
+Here on the generated grillage (fast); the same checks on the FE drive are in test_mor_drive.py.
 """
 from __future__ import annotations
 
@@ -158,33 +158,3 @@ def test_negative_mass_and_bad_shapes_are_rejected():
         reduce_model(full, f_target_hz=-1.0)
     with pytest.raises(StructureModelError, match="must start with 0"):
         reduce_model(full, expansion_hz=(1e3,))
-
-
-# ---------------------------------------------------------------- the FE drive
-
-
-@pytest.fixture(scope="module")
-def drive():
-    fe = pytest.importorskip("fmus.structure.fe")
-    full = fe.build_drive("aluminum")
-    return full
-
-
-DRIVE_FREQS = np.array([0.0, 2e3, 10e3, 20e3, 60e3, 100e3])
-
-
-@pytest.fixture(scope="module")
-def drive_reference(drive):
-    f, phi = full_modes(drive, 20)
-    H = frf_full(drive, DRIVE_FREQS)
-    return H, f, phi
-
-
-@pytest.mark.slow
-def test_drive_reduction_default_target(drive, drive_reference):
-    """The FE drive reduced with the defaults (200 kHz) against its direct solution."""
-    H, f, phi = drive_reference
-    red = reduce_model(drive)
-    assert red.info["converged"]
-    errors = check_reduced_against_full(drive, red, H, DRIVE_FREQS, f, phi)
-    print("drive, 200 kHz target:", red.n, "DOF", errors)

@@ -96,6 +96,21 @@ def solve_columns(lu, X: np.ndarray) -> np.ndarray:
     return out
 
 
+def solve_refined(lu, A, X_rhs: np.ndarray, steps: int = 2) -> np.ndarray:
+    """lu.solve with mixed-precision iterative refinement: residuals B - A X in extended
+    precision (np.longdouble), corrections by the double-precision LU. For an ill-conditioned A
+    (K of the drive: ~1e13) the plain solution is only good to ~1e-8 and refinement with
+    double-precision residuals wanders at that level; extended residuals make it converge."""
+    B = np.asarray(X_rhs, float)
+    X = solve_columns(lu, B)
+    A_ld = sp.csr_matrix(A).astype(np.longdouble)
+    B_ld = B.astype(np.longdouble)
+    for _ in range(steps):
+        R = (B_ld - A_ld @ X.astype(np.longdouble)).astype(float)
+        X = X + solve_columns(lu, R)
+    return X
+
+
 def factor_symmetric(A, name: str, source: str, model: FullModel | None = None,
                      positive_definite: bool = False):
     """Sparse LU of a symmetric A with diagonal pivoting (SuperLU symmetric mode), factored once.

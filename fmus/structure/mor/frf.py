@@ -3,57 +3,95 @@
     H(w) = (Cq + i w Cv) (K - w^2 M + i w C)^-1 B,      w = 2 pi f,
 
 an (outputs x inputs) complex matrix per frequency f in Hz, in the ports' SI units (m/N, rad/(N.m),
-m/(m/s^2), ...). The full model needs one sparse complex LU per frequency; the reduced one a dense
-solve.
+m/(m/s^2), ...).
+
+The full model is solved directly, no modal truncation: one sparse complex LU per frequency of the
+complex symmetric dynamic stiffness Z(w) = K - w^2 M + i w C, all input columns of B solved
+together. The LU is SuperLU's symmetric mode (the MMD ordering of Z + Z^T, applied symmetrically,
+with the diagonal as pivots, i.e. P Z P^T = L D L^T): the ordering keeps the fill of the real
+factorization of K (29 M entries for the 73k-DOF drive). Threshold (off-diagonal) pivoting
+destroys that ordering and multiplies the fill by ~40 (a factorization of minutes instead of
+seconds), so it is not used; instead each solution is checked by its componentwise backward error
+
+    eta = max_ij |B - Z X|_ij / (|Z| |X| + |B|)_ij,
+
+improved by iterative refinement while eta > REFINE_ETA, and rejected (FrfAccuracyError) if
+eta stays above MAX_ETA. The reduced model needs one dense complex solve per frequency.
 """
 from __future__ import annotations
+
+import time
 
 import numpy as np
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
 from tqdm import tqdm
 
-from .checks import solve_columns
+#: iterative refinement of a full-model solve while its backward error exceeds this
+REFINE_ETA = 1e-13
+#: a full-model solve whose backward error stays above this after refinement is an error
+MAX_ETA = 1e-8
+MAX_REFINEMENTS = 3
+
+
+class FrfAccuracyError(ArithmeticError):
+    """A full-model frequency response whose solve is not accurate (diagonal pivoting broke down)."""
 
 
 def _dense(A) -> np.ndarray:
     return A.toarray() if sp.issparse(A) else np.asarray(A)
 
 
-def frf_full(model, freqs_hz, progress: bool = False) -> np.ndarray:
+def _backward_error(Z, absZ, X, B) -> float:
+    den = absZ @ np.abs(X) + np.abs(B)
+    res = np.abs(B - Z @ X)
+    return float(np.max(np.where(den > 0, res / np.where(den > 0, den, 1.0), 0.0)))
+
+
+def frf_full(model, freqs_hz, progress: bool = False, diagnostics: dict | None = None) -> np.ndarray:
     """H of a FullModel (sparse) at each frequency: array (len(freqs), outputs, inputs).
 
-    (R + i w C) x = b with R = K - w^2 M is solved as the equivalent real system of twice the
-    size, DOFs interleaved as (Re x_k, Im x_k),
-
-        [R  -wC] [Re x]   [b]
-        [wC   R] [Im x] = [0],
-
-    by one sparse LU per frequency (the same sparsity pattern as R in 2 x 2 blocks, so the fill-
-    reducing ordering of R carries over; SuperLU's complex factorization of the drive's matrices
-    did not finish in 5 minutes in our trial).
+    One complex symmetric-mode sparse LU of K - w^2 M + i w C per frequency (see the module
+    docstring), all inputs solved together, backward error checked. If ``diagnostics`` is a dict
+    it receives ``factor_s``, ``solve_s`` (per frequency), ``backward_error`` (per frequency,
+    after refinement), ``refinements`` (total) and ``lu_nnz`` (of the last factorization).
     """
-    K, M, C = (sp.csr_matrix(A) for A in (model.K, model.M, model.C))
-    B = np.asarray(model.B, float)
-    n = K.shape[0]
-    out = np.empty((len(freqs_hz), model.Cq.shape[0], B.shape[1]), complex)
-    J = sp.csr_matrix(np.array([[0.0, -1.0], [1.0, 0.0]]))
+    freqs_hz = np.asarray(freqs_hz, float)
+    if freqs_hz.ndim != 1 or np.any(freqs_hz < 0) or not np.all(np.isfinite(freqs_hz)):
+        raise ValueError("freqs_hz must be a 1-D array of finite frequencies >= 0 (Hz)")
+    K, M, C = (sp.csc_matrix(A) for A in (model.K, model.M, model.C))
+    B = np.asarray(model.B, float).astype(complex)
+    Cq, Cv = np.asarray(model.Cq, float), np.asarray(model.Cv, float)
+    out = np.empty((len(freqs_hz), Cq.shape[0], B.shape[1]), complex)
+    t_fac, t_sol, etas, refinements, nnz = [], [], [], 0, 0
     for k, f in enumerate(tqdm(freqs_hz, desc="full FRF", unit="freq", disable=not progress)):
         w = 2 * np.pi * f
-        R = K - w * w * M
-        if w == 0.0:
-            lu = spla.splu(R.tocsc(), permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
-                           options=dict(SymmetricMode=True))
-            X = solve_columns(lu, B).astype(complex)
-        else:
-            A = (sp.kron(R, sp.identity(2)) + sp.kron(w * C, J)).tocsc()
-            lu = spla.splu(A, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.01,
-                           options=dict(SymmetricMode=True))
-            rhs = np.zeros((2 * n, B.shape[1]))
-            rhs[0::2] = B
-            Y = solve_columns(lu, rhs)
-            X = Y[0::2] + 1j * Y[1::2]
-        out[k] = (model.Cq + 1j * w * model.Cv) @ X
+        Z = (K - (w * w) * M + (1j * w) * C).tocsc()
+        t0 = time.perf_counter()
+        lu = spla.splu(Z, permc_spec="MMD_AT_PLUS_A", diag_pivot_thresh=0.0,
+                       options=dict(SymmetricMode=True))
+        t1 = time.perf_counter()
+        X = lu.solve(B)
+        absZ = abs(Z)
+        eta = _backward_error(Z, absZ, X, B)
+        for _ in range(MAX_REFINEMENTS):
+            if eta <= REFINE_ETA:
+                break
+            X = X + lu.solve(B - Z @ X)
+            eta = _backward_error(Z, absZ, X, B)
+            refinements += 1
+        if eta > MAX_ETA:
+            raise FrfAccuracyError(
+                f"full FRF at {f:g} Hz: backward error {eta:.2g} after {MAX_REFINEMENTS} refinements; "
+                f"the diagonal pivots of K - w^2 M + i w C are unstable at this frequency")
+        t_fac.append(t1 - t0)
+        t_sol.append(time.perf_counter() - t1)
+        etas.append(eta)
+        nnz = lu.L.nnz + lu.U.nnz
+        out[k] = (Cq + 1j * w * Cv) @ X
+    if diagnostics is not None:
+        diagnostics.update(factor_s=t_fac, solve_s=t_sol, backward_error=etas, refinements=refinements,
+                           lu_nnz=int(nnz))
     return out
 
 
@@ -83,17 +121,29 @@ def coupled_pairs(H: np.ndarray, rtol: float = 1e-8) -> np.ndarray:
     return (peak > rtol * row) & (peak > rtol * col)
 
 
-def frf_relative_error(H_ref: np.ndarray, H: np.ndarray, floor: float = 1e-3) -> np.ndarray:
-    """Largest relative error over the coupled port pairs at each frequency: array (len(freqs),).
+def frf_pair_errors(H_ref: np.ndarray, H: np.ndarray, floor: float = 1e-3) -> np.ndarray:
+    """Relative error of each port pair at each frequency: array (len(freqs), outputs, inputs).
 
-    Pair (o, i) at frequency f: |H - H_ref| / max(|H_ref|, floor * max_f |H_ref(o, i)|). The floor
-    (a fraction of the pair's largest magnitude on the grid) keeps an anti-resonance of one pair,
-    where |H_ref| -> 0, from dividing by zero; uncoupled pairs (:func:`coupled_pairs`) are left out.
+    Pair (o, i) at frequency f: |H - H_ref| / max(|H_ref|, floor * max_f |H_ref(o, i)|), the
+    maximum taken over the given grid. Pointwise relative where the response is at least
+    ``floor`` of the pair's peak (60 dB below it for the default); deeper in an anti-resonance
+    notch, where |H_ref| -> 0 and the notch frequency of any approximation shifts, the error is
+    measured against that floor instead of dividing by zero. Uncoupled pairs
+    (:func:`coupled_pairs`) are 0.
     """
     mag = np.abs(H_ref)
     peak = mag.max(axis=0)
     use = coupled_pairs(H_ref) & (peak > 0.0)
     denom = np.maximum(mag, floor * peak[None])
     err = np.abs(H - H_ref) / np.where(denom > 0, denom, 1.0)
-    err = np.where(use[None], err, 0.0)
+    return np.where(use[None], err, 0.0)
+
+
+def frf_relative_error(H_ref: np.ndarray, H: np.ndarray, floor: float = 1e-3) -> np.ndarray:
+    """Largest relative error over the coupled port pairs at each frequency: array (len(freqs),).
+
+    The per-pair error is :func:`frf_pair_errors` (pointwise relative, floored at ``floor`` of
+    the pair's peak on the grid).
+    """
+    err = frf_pair_errors(H_ref, H, floor)
     return err.reshape(err.shape[0], -1).max(axis=1)

@@ -138,7 +138,8 @@ def grillage_matrices(nx: int = 24, ny: int = 18, a: float = 0.07, b: float = 0.
                disk=w_s, disk_ramp=3 * r_node, spindle=3 * sp_node, pivot=3 * pv_node)
     corners = tuple(node(i, j) + 1 for i in (0, nx) for j in (0, ny))
     xy = np.array([[i * dx, j * dy] for j in range(nny) for i in range(nnx)])
-    info = dict(model="grillage", nx=nx, ny=ny, plate_mass_kg=plate_mass, node_xy=xy)
+    info = dict(model="grillage", nx=nx, ny=ny, plate_mass_kg=plate_mass, node_xy=xy,
+                rayleigh_alpha=alpha, rayleigh_beta=beta)
     return GrillageMatrices(K=K, M=M, C=C, node=node_of, direction=direction, dof=dof, corners=corners, info=info)
 
 

@@ -15,7 +15,10 @@ M and K only (C = 0): then A1 = 0 for s0 = 0 and the subspace is the block Krylo
 in the variable s^2; for Rayleigh damping C = a M + b K the damped subspace is the same one
 (A1 is then a polynomial in K^-1 M), and the projected C = V^T C V keeps the bearings' damping
 exactly in the reduced equations. Each expansion frequency w0 / 2 pi (default 0 Hz only, the
-exact static response) gets one sparse LU of K - w0^2 M, reused for every block.
+exact static response) gets one sparse LU of K - w0^2 M, reused for every block; the start
+block K(s0)^-1 [B ...] gets two steps of iterative refinement with extended-precision residuals
+(K is ill-conditioned, ~1e13 for the drive: the plain LU solution of the static response is off
+by ~1e-8 relative, after refinement by ~1e-12).
 
 Orthogonalization is block classical Gram-Schmidt in the M inner product applied twice (CGS2, the
 "twice is enough" reorthogonalization), so that V^T M V = I to round-off; a new direction whose
@@ -29,7 +32,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import scipy.sparse as sp
 
-from .checks import StructureModelError, factor_symmetric, solve_columns
+from .checks import StructureModelError, factor_symmetric, solve_columns, solve_refined
 
 
 @dataclass
@@ -46,6 +49,8 @@ class BlockKrylov:
     start: np.ndarray
     expansion_hz: tuple[float, ...] = (0.0,)
     deflation_tol: float = 1e-8
+    #: the largest basis (columns) that may be built
+    capacity: int = 3000
     source: str = "full model"
     model: object = None
     deflated: int = field(init=False, default=0)
@@ -53,7 +58,10 @@ class BlockKrylov:
     def __post_init__(self):
         n = self.K.shape[0]
         self.M = sp.csr_matrix(self.M)
-        self._buf = np.zeros((n, 0))
+        # column-major and zero-filled by the allocator (calloc): only the columns written
+        # become resident memory, so the basis never needs to be copied to grow (a copy would
+        # hold the old and the new buffer at once: 2 x 5 GB for 637k DOF x 1000 columns)
+        self._buf = np.zeros((n, self.capacity), order="F")
         self._size = 0
         self._solvers = []
         self._next = []
@@ -65,7 +73,9 @@ class BlockKrylov:
             lu = factor_symmetric(A, "K" if sigma == 0.0 else f"K - (2 pi {f:g} Hz)^2 M", self.source,
                                   self.model, positive_definite=(sigma == 0.0))
             self._solvers.append(lambda X, lu=lu: solve_columns(lu, X))
-            self._next.append(self._solvers[-1](np.asarray(self.start, float)))
+            # the start block with mixed-precision iterative refinement: at s = 0 it is K^-1 B,
+            # the static response, which the basis then holds to ~1e-12 (plain LU: ~1e-8)
+            self._next.append(solve_refined(lu, A, np.asarray(self.start, float)))
         #: K^-1 (the s = 0 factorization), for eigenvalues and static solutions
         self.factor_K = self._solvers[0] if self.expansion_hz[0] == 0.0 else None
         self._point = 0
@@ -79,14 +89,15 @@ class BlockKrylov:
         """The basis so far, n x size, V^T M V = I (a view of the growing buffer)."""
         return self._buf[:, :self._size]
 
-    def _append(self, Q: np.ndarray) -> None:
+    def _append(self, Q: np.ndarray) -> np.ndarray:
+        """Write Q after the basis (cut at the capacity); returns what was written."""
         need = self._size + Q.shape[1]
-        if need > self._buf.shape[1]:  # grow geometrically: few copies of a large basis
-            grown = np.zeros((self._buf.shape[0], max(need, 2 * self._buf.shape[1], 64)))
-            grown[:, :self._size] = self.V
-            self._buf = grown
+        if need > self.capacity:
+            Q = Q[:, :self.capacity - self._size]
+            need = self.capacity
         self._buf[:, self._size:need] = Q
         self._size = need
+        return Q
 
     @property
     def exhausted(self) -> bool:
@@ -126,8 +137,7 @@ class BlockKrylov:
             W = self._next[k]
             if W is None or W.shape[1] == 0:
                 continue
-            Q = self._m_orthonormalize(W)
-            self._append(Q)
+            Q = self._append(self._m_orthonormalize(W))
             self._next[k] = self._solvers[k](self.M @ Q) if Q.shape[1] else None
             return Q
         return np.zeros((self.K.shape[0], 0))

@@ -11,8 +11,9 @@ equals the full one to round-off.
 Reduced size from a frequency target. The basis grows one block at a time; each time it has grown
 by CHECK_GROWTH (8 %, at least one block) the port response of the current reduced model is estimated on a grid up to ``f_target_hz`` (modal
 superposition of the reduced model's modes with their modal damping), and growth stops when two
-successive estimates differ by less than ``tol`` relative to each port pair's peak on the grid,
-twice in a row: the classical stopping rule of Krylov reduction (the difference of successive
+successive estimates differ by less than ``tol`` relative to each port pair's peak on the grid
+and by less than ``rtol`` pointwise (relative to |H|, floored at 1e-3 of the pair's peak, the
+metric the acceptance checks of :mod:`.verify` use), twice in a row: the classical stopping rule of Krylov reduction (the difference of successive
 reduced models estimates the error of the previous one).
 """
 from __future__ import annotations
@@ -26,14 +27,62 @@ from tqdm import tqdm
 
 from ..reduced_model import ReducedModel
 from .checks import StructureModelError, check_full_model
-from .frf import coupled_pairs
+from .frf import coupled_pairs, frf_pair_errors
 from .krylov import BlockKrylov
 
 #: the response estimate is compared each time the basis has grown by this fraction (at least a block)
 CHECK_GROWTH = 0.08
+#: pointwise stopping rule: successive estimates differ by less than rtol relative to |H|, where
+#: |H| is at least this fraction of the pair's peak (60 dB), relative to that floor below it
+POINTWISE_FLOOR = 1e-3
+#: the pointwise rule applies up to this fraction of the frequency target (the target's upper
+#: half only needs the peak-relative rule: it is the margin that keeps the band below accurate)
+POINTWISE_BAND = 0.5
 #: what the docs and the model's info say about the damping
-DAMPING_NOTE = ("basis from M and K (expansion in s^2, C = 0); C = Rayleigh + bearing damping "
-                "projected exactly as V^T C V")
+DAMPING_NOTE = ("basis from M and K (expansion in s^2) started from K^-1 [B, Cq^T, Cv^T, C_np]; "
+                "C = Rayleigh + bearing damping projected exactly as V^T C V")
+#: an entry of C - alpha M - beta K below this fraction of |alpha M| + |beta K| + |C| is round-off
+NONPROPORTIONAL_RTOL = 1e-9
+#: more DOFs with non-proportional damping than this (a distributed damping matrix, not local
+#: dampers) are not added to the start block: the basis would grow by that many per block
+MAX_DAMPING_PATTERNS = 300
+
+
+def rayleigh_coefficients_of(full) -> tuple[float, float] | None:
+    """(alpha, beta) recorded in the model's info (top level or info["summary"]), or None."""
+    for where in (full.info, full.info.get("summary") if isinstance(full.info.get("summary"), dict) else None):
+        if where and "rayleigh_alpha" in where and "rayleigh_beta" in where:
+            return float(where["rayleigh_alpha"]), float(where["rayleigh_beta"])
+    return None
+
+
+def nonproportional_damping_patterns(full) -> np.ndarray:
+    """The columns of C_np = C - alpha M - beta K that are not zero: an (n x r) load block.
+
+    With C = alpha M + beta K + C_np, the non-proportional damping force -C_np x' acts like an
+    extra input with the load patterns of C_np's columns: the response of the damped system
+    lies in the span of the responses of the proportionally damped one to B and to those
+    patterns (Sherman-Morrison-Woodbury). Starting the (M, K) Krylov subspace also from K^-1 C_np
+    therefore captures the bearings' damping, which the proportional subspace alone does not
+    (on the drive its FRF errors near the spindle and pivot modes reached 5 %). C_np is local
+    (the bearing elements): r is a few tens. Returns an (n x 0) block when the model records no
+    Rayleigh coefficients (then C is taken as proportional) or when C_np is not local (more than
+    MAX_DAMPING_PATTERNS columns; then it only enters through V^T C V).
+    """
+    n = full.n
+    coeffs = rayleigh_coefficients_of(full)
+    if coeffs is None:
+        return np.zeros((n, 0))
+    a, b = coeffs
+    M, K, C = sp.csr_matrix(full.M), sp.csr_matrix(full.K), sp.csr_matrix(full.C)
+    D = (C - a * M - b * K).tocoo()
+    scale = (abs(a) * abs(M) + abs(b) * abs(K) + abs(C)).tocsr()
+    keep = np.abs(D.data) > NONPROPORTIONAL_RTOL * np.asarray(scale[D.row, D.col]).ravel()
+    cols = np.unique(D.col[keep])
+    if cols.size > MAX_DAMPING_PATTERNS:
+        return np.zeros((n, 0))
+    Dk = sp.csc_matrix((D.data[keep], (D.row[keep], D.col[keep])), shape=(n, n))
+    return Dk[:, cols].toarray()
 
 
 def _estimate_frf(Kr, Cr, Br, Cqr, w):
@@ -45,32 +94,40 @@ def _estimate_frf(Kr, Cr, Br, Cqr, w):
     return np.einsum("ok,fk,ki->foi", left, 1.0 / den, right)
 
 
-def _change(H, H_prev):
-    """Largest change of the coupled port pairs relative to each pair's peak on the grid."""
+def _change(H, H_prev, low) -> tuple[float, float]:
+    """Largest change of the coupled port pairs on the grid: (relative to each pair's peak,
+    pointwise relative floored at POINTWISE_FLOOR of the pair's peak, as mor.verify measures, on
+    the grid points ``low``)."""
     use = coupled_pairs(H)
     if not np.any(use):
-        return 0.0
+        return 0.0, 0.0
     peak = np.abs(H).max(axis=0)
-    return float((np.abs(H - H_prev).max(axis=0)[use] / peak[use]).max())
+    peak_rel = float((np.abs(H - H_prev).max(axis=0)[use] / peak[use]).max())
+    return peak_rel, float(frf_pair_errors(H[low], H_prev[low], POINTWISE_FLOOR).max())
 
 
-def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: float = 1e-3,
-                 include_outputs: bool = True, extra_vectors: np.ndarray | None = None,
+def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: float = 1e-3, rtol: float = 5e-2,
+                 include_outputs: bool = True, include_damping: bool = True, extra_vectors: np.ndarray | None = None,
                  max_size: int = 3000, progress: bool = False, source: str = "full model") -> ReducedModel:
     """Reduce ``full`` (a FullModel) by one-sided block second-order Krylov projection.
 
     f_target_hz  the port response is kept up to this frequency (Hz), which fixes the size
     expansion_hz expansion frequencies in Hz; 0 (first) gives the exact static response
-    tol          relative change of the estimated port response that stops the growth
+    tol          change of the estimated port response, relative to each pair's peak, that stops
+                 the growth (together with rtol)
+    rtol         pointwise relative change of the estimated response (floored at 1e-3 of the
+                 pair's peak, in anti-resonance notches) that stops the growth (together with tol)
     include_outputs  also start from K^-1 Cq^T (for this symmetric system the output patterns
                  make the one-sided projection match the moments a two-sided one would)
+    include_damping  also start from K^-1 C_np, the non-proportional damping's load patterns
+                 (:func:`nonproportional_damping_patterns`)
     extra_vectors    further n x p directions to keep in the basis (e.g. full mode shapes)
     """
     t0 = time.perf_counter()
     if not f_target_hz > 0 or not np.isfinite(f_target_hz):
         raise StructureModelError(f"f_target_hz = {f_target_hz!r}: the frequency target must be positive (Hz)")
-    if not tol > 0:
-        raise StructureModelError(f"tol = {tol!r}: the convergence tolerance must be positive")
+    if not tol > 0 or not rtol > 0:
+        raise StructureModelError(f"tol = {tol!r}, rtol = {rtol!r}: the convergence tolerances must be positive")
     expansion_hz = tuple(float(f) for f in expansion_hz)
     if not expansion_hz or expansion_hz[0] != 0.0:
         raise StructureModelError("expansion_hz must start with 0 (the exact static response)")
@@ -79,15 +136,18 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
     start = [B]
     if include_outputs:
         start += [np.asarray(full.Cq, float).T, np.asarray(full.Cv, float).T]
+    damping_patterns = nonproportional_damping_patterns(full) if include_damping else np.zeros((full.n, 0))
+    start.append(damping_patterns)
     if extra_vectors is not None:
         start.append(np.asarray(extra_vectors, float).reshape(full.n, -1))
     start = np.hstack(start)
     start = start[:, np.any(start != 0.0, axis=0)]
 
     K, M, C = sp.csr_matrix(full.K), sp.csr_matrix(full.M), sp.csr_matrix(full.C)
-    krylov = BlockKrylov(K, M, start, expansion_hz, source=source, model=full)
+    krylov = BlockKrylov(K, M, start, expansion_hz, source=source, model=full, capacity=max_size)
     # the static response must be in the basis: the first block of s = 0 (K^-1 [B ...]) always
     w = 2 * np.pi * np.concatenate([np.geomspace(f_target_hz * 1e-3, f_target_hz, 200)])
+    low = w <= 2 * np.pi * POINTWISE_BAND * f_target_hz  # where the pointwise rule applies
     Kr = Cr = Mr = np.zeros((0, 0))
     Br = np.zeros((0, B.shape[1]))
     Cqr = np.zeros((full.Cq.shape[0], 0))
@@ -120,10 +180,10 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
         next_check = int(np.ceil(krylov.size * (1.0 + CHECK_GROWTH)))
         H = _estimate_frf(Kr, Cr, Br, Cqr, w)
         if H_prev is not None:
-            change = _change(H, H_prev)
-            history.append((krylov.size, change))
-            bar.set_postfix(change=f"{change:.1e}")
-            calm = calm + 1 if change < tol else 0
+            change, pointwise = _change(H, H_prev, low)
+            history.append((krylov.size, change, pointwise))
+            bar.set_postfix(change=f"{change:.1e}", pointwise=f"{pointwise:.1e}")
+            calm = calm + 1 if (change < tol and pointwise < rtol) else 0
             if calm >= 2:
                 converged = True
                 break
@@ -143,8 +203,10 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
     info = dict(
         full_dof=int(full.n), reduced_dof=int(krylov.size), f_target_hz=float(f_target_hz),
         expansion_hz=list(expansion_hz), tol=float(tol), converged=bool(converged),
-        last_change=float(history[-1][1]) if history else None,
-        deflated=int(krylov.deflated), reduction_time_s=elapsed, damping=DAMPING_NOTE,
+        rtol=float(rtol), last_change=float(history[-1][1]) if history else None,
+        last_pointwise_change=float(history[-1][2]) if history else None,
+        deflated=int(krylov.deflated), damping_patterns=int(damping_patterns.shape[1]),
+        reduction_time_s=elapsed, damping=DAMPING_NOTE,
         method="one-sided block second-order Krylov (Salimbahrami & Lohmann 2006), M-orthonormal CGS2",
     )
     info.update({k: v for k, v in full.info.items() if isinstance(v, (str, int, float, bool)) and k not in info})
