@@ -40,12 +40,13 @@ import numpy as np
 from ..contract import ATTITUDE_NAMES, BEARING, LOAD_NAMES, STATIC_ATTITUDE_NAMES, STATIC_LOAD_NAMES
 from ..fmi.slave import ContractSlave, StepRejected
 from ..fmi.variables import Var
+from .film_parameters import film_parameter_vars
 from .linear_slave import _ratio_unit
 from .reynolds import DEFAULT_DESIGN, Attitude, GridError, OperatingConditions, OperatingError, load_design
 from .reynolds.design import DesignError
-from .reynolds.dynamic import (MIN_FILM, Equilibrium, FilmBearing, TransientBearing, TransientConvergenceError,
+from .reynolds.dynamic import (Equilibrium, FilmBearing, TransientBearing, TransientConvergenceError,
                                TransientSettings, static_equilibrium)
-from .reynolds.flow_factor import DEFAULT_FLOW_FACTOR, FlowFactorError, get_flow_factor
+from .reynolds.flow_factor import FlowFactorError, get_flow_factor
 from .reynolds.hdi import GreenwoodWilliamson, HdiModel, HdiParameterError, Intermolecular
 from .reynolds.spacing import SurfaceSamples
 from .reynolds.static import static_targets
@@ -89,28 +90,7 @@ def _matrix_vars() -> tuple[Var, ...]:
     return tuple(out)
 
 
-_PARAMETERS = (
-    Var("bearing.design", "parameter", None, "ABS design: a JSON file path, or empty for the shipped femto default",
-        "", "String"),
-    Var("operating.rpm", "parameter", "1", "Disk speed in revolutions per minute", _OP.rpm),
-    Var("operating.radius", "parameter", "m", "Radial position of the slider centre", _OP.radius),
-    Var("operating.skew", "parameter", "rad", "Skew angle, from the slider axis to the disk velocity", _OP.skew),
-    Var("operating.ambient_pressure", "parameter", "Pa", "Ambient pressure", _OP.ambient_pressure),
-    Var("operating.viscosity", "parameter", "Pa.s", "Air viscosity", _OP.viscosity),
-    Var("operating.mean_free_path", "parameter", "m", "Mean free path of air at ambient pressure", _OP.mean_free_path),
-    Var("grid.nx", "parameter", None, "Grid nodes along the slider length", FMU_GRID[0], "Integer"),
-    Var("grid.ny", "parameter", None, "Grid nodes across the slider width", FMU_GRID[1], "Integer"),
-    Var("bearing.slip", "parameter", None, "Flow factor: continuum, first-order, second-order or fukui-kaneko",
-        DEFAULT_FLOW_FACTOR, "String"),
-    Var("contact.sigma", "parameter", "m", "Asperity height standard deviation (Greenwood-Williamson)", _GW.sigma),
-    Var("contact.density", "parameter", "1/m2", "Asperity density (areal)", _GW.density),
-    Var("contact.radius", "parameter", "m", "Asperity summit radius", _GW.radius),
-    Var("contact.modulus", "parameter", "Pa", "Composite elastic modulus E'", _GW.modulus),
-    Var("contact.offset", "parameter", "m", "Mean asperity plane above the mean surface plane", _GW.offset),
-    Var("contact.friction", "parameter", "1", "Asperity friction coefficient", _GW.friction),
-    Var("intermolecular.A", "parameter", "J", "Hamaker constant of p = -A/(6 pi h^3) + B/(45 pi h^9)", _IM.A),
-    Var("intermolecular.B", "parameter", "J.m6", "Repulsion constant B of p = -A/(6 pi h^3) + B/(45 pi h^9)", _IM.B),
-    Var("film.min_spacing", "parameter", "m", "Floor of the Reynolds film spacing in contact", MIN_FILM),
+_PARAMETERS = film_parameter_vars(FMU_GRID) + (
     Var("solver.tolerance", "parameter", "1", "Chord iteration tolerance on the last pressure correction (relative)",
         _TS.tolerance),
     Var("solver.max_substep", "parameter", "s", "Longest internal time step", _TS.max_substep),
