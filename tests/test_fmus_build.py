@@ -1,12 +1,15 @@
 """Our FMUs as a host sees them: valid model descriptions, standalone runs, state rollback."""
 from __future__ import annotations
 
+import importlib
+
 import numpy as np
 import pytest
 from fmpy import read_model_description, simulate_fmu
 from fmpy.validation import validate_fmu
 
 from fmus.contract import BEARING, STRUCTURE
+from orchestrator.build import RECIPES
 from orchestrator.contract import problems
 from orchestrator.fmu import Fmu
 
@@ -22,7 +25,11 @@ def test_model_description_meets_the_contract_with_units(built_fmus, kind, ports
     assert problems(md, ports) == []
     assert md.coSimulation.canGetAndSetFMUstate and md.coSimulation.canSerializeFMUstate
     reals = [v for v in md.modelVariables if v.type == "Real" and v.causality != "local"]
-    assert all(v.unit for v in reals if v.name != "shock.amplitude_g")
+    recipe = RECIPES[kind]
+    declared = getattr(importlib.import_module(f"fmus.{recipe.module}"), recipe.slave_class).VARIABLES
+    dimensionless = {v.name for v in declared if v.unit == "1"}     # FMI: no unit attribute for a pure number
+    assert all(v.unit for v in reals if v.name not in dimensionless)
+    assert not any(v.unit for v in reals if v.name in dimensionless)
 
 
 def test_structure_runs_standalone_through_simulate_fmu(built_fmus):

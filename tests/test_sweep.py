@@ -143,7 +143,7 @@ def test_ctrl_c_keeps_finished_points(client, tmp_path):
     journal = out / "points.jsonl"
 
     def interrupt_after_two():
-        deadline = time.monotonic() + 60
+        deadline = time.monotonic() + 900      # only a guard against hanging: a loaded CI machine may be slow
         while time.monotonic() < deadline:
             if journal.is_file() and len(journal.read_text().splitlines()) >= 2:
                 _thread.interrupt_main()
