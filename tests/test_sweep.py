@@ -150,9 +150,15 @@ def test_ctrl_c_keeps_finished_points(client, tmp_path):
                 return
             time.sleep(0.02)
 
-    threading.Thread(target=interrupt_after_two, daemon=True).start()
-    with pytest.raises(KeyboardInterrupt):
-        _run(client, spec, out)
+    # _thread.interrupt_main does nothing while SIGINT is not handled by Python, and a library loaded by an earlier
+    # test of the session may have set it to SIG_IGN or SIG_DFL: install Python's handler for this test
+    previous = signal.signal(signal.SIGINT, signal.default_int_handler)
+    try:
+        threading.Thread(target=interrupt_after_two, daemon=True).start()
+        with pytest.raises(KeyboardInterrupt):
+            _run(client, spec, out)
+    finally:
+        signal.signal(signal.SIGINT, previous)
     kept = len(journal.read_text().splitlines())
     assert 2 <= kept < 6
     assert len(read_table(out / "test.csv")) == kept
