@@ -1,14 +1,19 @@
 """FMU parameters shared by the bearings built on the Reynolds film: design, operating point, grid, slip, HDI.
 
 The ReynoldsBearing and QuasiStaticBearing FMUs declare these rows in the same order, names, units
-and defaults, so a host can move a parameter set from one bearing to the other unchanged.
+and defaults, so a host can move a parameter set from one bearing to the other unchanged, and read
+them back into model objects with the functions below (each raises a ValueError naming the variable).
 """
 from __future__ import annotations
 
+import json
+
 from ..fmi.variables import Var
-from .reynolds import DEFAULT_FLOW_FACTOR, OperatingConditions
+from .reynolds import DEFAULT_FLOW_FACTOR, OperatingConditions, OperatingError, load_design
+from .reynolds.design import DesignError, SliderDesign
 from .reynolds.dynamic import MIN_FILM
-from .reynolds.hdi import GreenwoodWilliamson, Intermolecular
+from .reynolds.flow_factor import FlowFactor, FlowFactorError, get_flow_factor
+from .reynolds.hdi import GreenwoodWilliamson, HdiParameterError, Intermolecular
 
 _GW, _IM, _OP = GreenwoodWilliamson(), Intermolecular(), OperatingConditions()
 
@@ -41,3 +46,47 @@ def film_parameter_vars(grid: tuple[int, int], grid_what: str = "Grid") -> tuple
             _IM.B),
         Var("film.min_spacing", "parameter", "m", "Floor of the Reynolds film spacing in contact", MIN_FILM),
     )
+
+
+def film_design(values: dict, default: SliderDesign) -> SliderDesign:
+    """The design ``bearing.design`` names: a JSON file, or ``default`` when empty."""
+    path = values["bearing.design"]
+    if not path:
+        return default
+    try:
+        return load_design(path)
+    except FileNotFoundError:
+        raise ValueError(f"bearing.design = {path!r}: no such file; give the path of a design JSON "
+                         "or leave it empty for the shipped default") from None
+    except (DesignError, OSError, json.JSONDecodeError) as exc:
+        raise ValueError(f"bearing.design = {path!r}: {exc}") from None
+
+
+def film_conditions(values: dict) -> OperatingConditions:
+    """The operating point of the ``operating.*`` parameters."""
+    try:
+        return OperatingConditions(rpm=float(values["operating.rpm"]), radius=float(values["operating.radius"]),
+                                   skew=float(values["operating.skew"]),
+                                   ambient_pressure=float(values["operating.ambient_pressure"]),
+                                   viscosity=float(values["operating.viscosity"]),
+                                   mean_free_path=float(values["operating.mean_free_path"]))
+    except OperatingError as exc:
+        raise ValueError(f"operating.{exc.quantity}: {exc}") from None
+
+
+def film_slip(values: dict) -> FlowFactor:
+    """The flow factor ``bearing.slip`` names."""
+    try:
+        return get_flow_factor(values["bearing.slip"])
+    except FlowFactorError as exc:
+        raise ValueError(f"bearing.slip = {values['bearing.slip']!r}: {exc}") from None
+
+
+def film_hdi(values: dict) -> tuple[GreenwoodWilliamson, Intermolecular]:
+    """Asperity contact and intermolecular models of the ``contact.*`` and ``intermolecular.*`` parameters."""
+    try:
+        contact = GreenwoodWilliamson(values["contact.sigma"], values["contact.density"], values["contact.radius"],
+                                      values["contact.modulus"], values["contact.offset"], values["contact.friction"])
+        return contact, Intermolecular(values["intermolecular.A"], values["intermolecular.B"])
+    except HdiParameterError as exc:
+        raise ValueError(str(exc)) from None

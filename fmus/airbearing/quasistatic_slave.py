@@ -27,7 +27,6 @@ held at its boundary value; a warning is logged the first time).
 """
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
@@ -37,15 +36,12 @@ from pythonfmu.enums import Fmi2Status
 from ..contract import ATTITUDE_NAMES, BEARING, LOAD_NAMES, STATIC_ATTITUDE_NAMES, STATIC_LOAD_NAMES
 from ..fmi.slave import ContractSlave
 from ..fmi.variables import Var
-from .film_parameters import film_parameter_vars
+from .film_parameters import film_conditions, film_design, film_hdi, film_parameter_vars, film_slip
 from .linear_slave import _ratio_unit
 from .quasistatic import TABLE_GRID, BearingSetup, LoadTable, QuasiStaticBearing, TableAxes, TableError, \
     cached_table, table_key
-from .reynolds import DEFAULT_DESIGN, OperatingConditions, OperatingError, load_design
-from .reynolds.design import DesignError
-from .reynolds.flow_factor import FlowFactorError, get_flow_factor
+from .reynolds import DEFAULT_DESIGN, load_design
 from .reynolds.grid import GridError
-from .reynolds.hdi import GreenwoodWilliamson, HdiParameterError, Intermolecular
 from .reynolds.static import static_targets
 
 #: file name of the shipped table under the FMU's resources/models
@@ -55,7 +51,7 @@ _TARGETS = static_targets(_DEFAULT_DESIGN, 24.5e-3)
 _STARTS = {"static.preload": float(_TARGETS[0]), "static.pitch_moment": float(_TARGETS[1]),
            "static.roll_moment": float(_TARGETS[2]), "slider.flying_height": 11.0e-9, "slider.pitch": 104e-6,
            "slider.roll": -4.5e-6}
-_GW, _IM, _OP, _AX = GreenwoodWilliamson(), Intermolecular(), OperatingConditions(), TableAxes()
+_AX = TableAxes()
 _ATTITUDE_UNITS = ("m", "rad", "rad")
 _LOAD_UNITS = ("N", "N.m", "N.m")
 
@@ -194,38 +190,11 @@ class QuasiStaticBearingSlave(ContractSlave):
 
     def _setup(self) -> BearingSetup:
         v = self.values
-        try:
-            conditions = OperatingConditions(rpm=float(v["operating.rpm"]), radius=float(v["operating.radius"]),
-                                             skew=float(v["operating.skew"]),
-                                             ambient_pressure=float(v["operating.ambient_pressure"]),
-                                             viscosity=float(v["operating.viscosity"]),
-                                             mean_free_path=float(v["operating.mean_free_path"]))
-        except OperatingError as exc:
-            raise ValueError(f"operating.{exc.quantity}: {exc}") from None
-        try:
-            get_flow_factor(v["bearing.slip"])
-        except FlowFactorError as exc:
-            raise ValueError(f"bearing.slip = {v['bearing.slip']!r}: {exc}") from None
-        try:
-            contact = GreenwoodWilliamson(v["contact.sigma"], v["contact.density"], v["contact.radius"],
-                                          v["contact.modulus"], v["contact.offset"], v["contact.friction"])
-            intermolecular = Intermolecular(v["intermolecular.A"], v["intermolecular.B"])
-        except HdiParameterError as exc:
-            raise ValueError(str(exc)) from None
-        return BearingSetup(self._design(), conditions, (int(v["grid.nx"]), int(v["grid.ny"])), v["bearing.slip"],
-                            contact, intermolecular, float(v["film.min_spacing"]))
-
-    def _design(self):
-        path = self.values["bearing.design"]
-        if not path:
-            return _DEFAULT_DESIGN
-        try:
-            return load_design(path)
-        except FileNotFoundError:
-            raise ValueError(f"bearing.design = {path!r}: no such file; give the path of a design JSON "
-                             "or leave it empty for the shipped default") from None
-        except (DesignError, OSError, json.JSONDecodeError) as exc:
-            raise ValueError(f"bearing.design = {path!r}: {exc}") from None
+        conditions = film_conditions(v)
+        film_slip(v)
+        contact, intermolecular = film_hdi(v)
+        return BearingSetup(film_design(v, _DEFAULT_DESIGN), conditions, (int(v["grid.nx"]), int(v["grid.ny"])),
+                            v["bearing.slip"], contact, intermolecular, float(v["film.min_spacing"]))
 
     def _axes(self) -> TableAxes:
         v = self.values

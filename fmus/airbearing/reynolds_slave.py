@@ -40,14 +40,12 @@ import numpy as np
 from ..contract import ATTITUDE_NAMES, BEARING, LOAD_NAMES, STATIC_ATTITUDE_NAMES, STATIC_LOAD_NAMES
 from ..fmi.slave import ContractSlave, StepRejected
 from ..fmi.variables import Var
-from .film_parameters import film_parameter_vars
+from .film_parameters import film_conditions, film_design, film_hdi, film_parameter_vars, film_slip
 from .linear_slave import _ratio_unit
-from .reynolds import DEFAULT_DESIGN, Attitude, GridError, OperatingConditions, OperatingError, load_design
-from .reynolds.design import DesignError
+from .reynolds import DEFAULT_DESIGN, Attitude, GridError, load_design
 from .reynolds.dynamic import (Equilibrium, FilmBearing, TransientBearing, TransientConvergenceError,
                                TransientSettings, static_equilibrium)
-from .reynolds.flow_factor import FlowFactorError, get_flow_factor
-from .reynolds.hdi import GreenwoodWilliamson, HdiModel, HdiParameterError, Intermolecular
+from .reynolds.hdi import HdiModel
 from .reynolds.spacing import SurfaceSamples
 from .reynolds.static import static_targets
 
@@ -56,7 +54,7 @@ _DEFAULT_TARGETS = static_targets(_DEFAULT_DESIGN, 24.5e-3)
 _STARTS = {"static.preload": float(_DEFAULT_TARGETS[0]), "static.pitch_moment": float(_DEFAULT_TARGETS[1]),
            "static.roll_moment": float(_DEFAULT_TARGETS[2]), "static.flying_height": 11.2e-9,
            "static.pitch": 105e-6, "static.roll": -3.5e-6}
-_GW, _IM, _OP, _TS = GreenwoodWilliamson(), Intermolecular(), OperatingConditions(), TransientSettings()
+_TS = TransientSettings()
 #: default grid of the FMU: coarser than the static solver's DEFAULT_GRID (161 x 133) so that the paper's
 #: three 5 ms cases run in minutes; docs/airbearing_dynamic.md gives the grid sensitivity of the shock response
 FMU_GRID = (101, 81)
@@ -203,19 +201,11 @@ class ReynoldsBearingSlave(ContractSlave):
         if signature == self._prepared_for:
             return
         v = self.values
-        design = self._design()
-        conditions = self._conditions()
+        design = film_design(v, _DEFAULT_DESIGN)   # the default is loaded at import (see _SOURCE_DIGEST)
+        conditions = film_conditions(v)
         grid = (int(v["grid.nx"]), int(v["grid.ny"]))
-        try:
-            slip = get_flow_factor(v["bearing.slip"])
-        except FlowFactorError as exc:
-            raise ValueError(f"bearing.slip = {v['bearing.slip']!r}: {exc}") from None
-        try:
-            contact = GreenwoodWilliamson(v["contact.sigma"], v["contact.density"], v["contact.radius"],
-                                          v["contact.modulus"], v["contact.offset"], v["contact.friction"])
-            intermolecular = Intermolecular(v["intermolecular.A"], v["intermolecular.B"])
-        except HdiParameterError as exc:
-            raise ValueError(str(exc)) from None
+        slip = film_slip(v)
+        contact, intermolecular = film_hdi(v)
         settings = TransientSettings(tolerance=v["solver.tolerance"], max_substep=v["solver.max_substep"],
                                      motion_fraction=v["solver.motion_fraction"],
                                      max_substeps=int(v["solver.max_substeps"]))
@@ -242,29 +232,6 @@ class ReynoldsBearingSlave(ContractSlave):
         self._write_matrices(self.equilibrium.stiffness, self.equilibrium.damping)
         self._write_outputs()
         self._prepared_for = signature
-
-    def _design(self):
-        path = self.values["bearing.design"]
-        if not path:
-            return _DEFAULT_DESIGN   # loaded at import (see _SOURCE_DIGEST)
-        try:
-            return load_design(path)
-        except FileNotFoundError:
-            raise ValueError(f"bearing.design = {path!r}: no such file; give the path of a design JSON "
-                             "or leave it empty for the shipped default") from None
-        except (DesignError, OSError, json.JSONDecodeError) as exc:
-            raise ValueError(f"bearing.design = {path!r}: {exc}") from None
-
-    def _conditions(self) -> OperatingConditions:
-        v = self.values
-        try:
-            return OperatingConditions(rpm=float(v["operating.rpm"]), radius=float(v["operating.radius"]),
-                                       skew=float(v["operating.skew"]),
-                                       ambient_pressure=float(v["operating.ambient_pressure"]),
-                                       viscosity=float(v["operating.viscosity"]),
-                                       mean_free_path=float(v["operating.mean_free_path"]))
-        except OperatingError as exc:
-            raise ValueError(f"operating.{exc.quantity}: {exc}") from None
 
     def _equilibrium(self, design, conditions, grid, slip, contact, intermolecular, targets):
         v = self.values
