@@ -13,7 +13,6 @@ unchanged. State: (q, q', q'', load at the state's time) and the time.
 """
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -134,11 +133,10 @@ class StructureSlave(ContractSlave):
         if not v["ramp.clearance"] > 0.0:
             raise ValueError(f"ramp.clearance = {v['ramp.clearance']!r} m must be positive")
         m = self.model
-        rho = v["integrator.rho_infinity"]
-        if not (math.isfinite(rho) and 0.0 <= rho <= 1.0):
-            raise ValueError(f"integrator.rho_infinity = {rho!r} must be in [0, 1] (1: average acceleration, "
-                             "no numerical damping; 0.8-0.9 damps unresolved contact modes)")
-        self.integrator = NewmarkIntegrator(m.M, m.C, m.K, rho_inf=rho)
+        try:
+            self.integrator = NewmarkIntegrator(m.M, m.C, m.K, rho_inf=v["integrator.rho_infinity"])
+        except ValueError as exc:
+            raise ValueError(f"integrator.rho_infinity: {exc}; 0.8-0.9 damps unresolved contact modes") from None
         self._in_cols = [(m.input_index(col), name, offset) for col, (name, offset) in _LOADS.items()]
         self._base_col = m.input_index("base.acceleration")
         self._out_rows = [(out, m.output_index(row), offset) for out, (row, offset) in _KINEMATICS.items()]

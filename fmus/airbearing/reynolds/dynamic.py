@@ -53,10 +53,11 @@ so far from the kept point the iteration becomes Newton's method, globalized by 
 discrete solution would need a non-positive pressure (a corner landing at metres per second, a
 film opening fast), the bounded iteration stalls; the sub-step is then taken with backward Euler
 (alpha = 1/dtau, history = (PH)^n / dtau; its upwinded matrix keeps P > 0), counted in
-``euler_steps``. A sub-step that converges with neither scheme in ``max_iterations`` iterations is split in
-two (at most ``max_bisections`` levels) before a TransientConvergenceError. Because the refresh point (P, attitude, alpha) is
-part of the state and factorizations are rebuilt from it when not cached (the cache key is
-unique to the instance, so a state deserialized elsewhere rebuilds its own),
+``euler_steps``. A sub-step that converges with neither scheme in ``max_iterations`` iterations
+is split in two (at most ``max_bisections`` levels) before a TransientConvergenceError. Because
+the refresh point (P, attitude, alpha) is part of the state and factorizations are rebuilt from
+it when not cached (the cache key is unique to the instance, so a state deserialized elsewhere
+rebuilds its own),
 the result of a step is a deterministic function of (state, input): restoring a saved state
 repeats a step bit-identically.
 
@@ -87,7 +88,7 @@ from .flow_factor import FUKUI_KANEKO_FIT, FlowFactor, get_flow_factor, poiseuil
 from .hdi import HdiLoads, HdiModel, SubCells
 from .loads import integrate
 from .reynolds import AirBearing, ConvergenceError, TimeTerm
-from .spacing import Attitude
+from .spacing import Attitude, corner_arms
 from .static import StaticSolver
 
 #: film spacing floor of the Reynolds equation (m), default
@@ -162,9 +163,7 @@ class FilmBearing(AirBearing):
         self._cell_static = cells.cell_average(cells.samples.static) / self.h_m
         self._cell_sens = [cells.cell_average(v) / self.h_m for v in cells.samples.sensitivities()]
         self._lowest_static = float(min(cells.samples.static.min(), self.faces.surf.static.min()))
-        d = self.design
-        self._corner_arms = np.array([[1.0, d.length - x, y - d.width / 2] for x in (0.0, d.length)
-                                      for y in (0.0, d.width)])
+        self._corner_arms = corner_arms(self.design)
 
     def spacing_fields(self, attitude: Attitude):
         a = attitude.as_array()

@@ -66,7 +66,7 @@ from scipy.special import pbdv
 
 from .design import SliderDesign
 from .operating import OperatingConditions
-from .spacing import Attitude, SurfaceSamples
+from .spacing import Attitude, SurfaceSamples, corner_arms
 
 #: recess (m) beyond which a sub-cell reaches the disk only at large tilts: it joins the contact and
 #: intermolecular sums when a bound of its spacing at the current attitude falls below this
@@ -271,8 +271,7 @@ class HdiModel:
         self._far_area = cells.area[far]
         self._far_arms = np.stack(self._far.sensitivities())
         self._far_lowest = float(self._far.static.min()) if far.size else math.inf
-        self._corner_arms = np.array([[1.0, design.length - x, y - design.width / 2]
-                                      for x in (0.0, design.length) for y in (0.0, design.width)])
+        self._corner_arms = corner_arms(design)
         self._velocity_for = None
         self._velocity = None
 

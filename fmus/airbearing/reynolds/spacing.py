@@ -68,6 +68,13 @@ class SurfaceSamples:
         return np.ones_like(self.x), self.arm_pitch, self.arm_roll
 
 
+def corner_arms(design: SliderDesign) -> np.ndarray:
+    """dh/d(h_ref, pitch, roll) at the slider's four corners, (4, 3): the spacing of the attitude's plane there is
+    corner_arms(design) @ attitude.as_array(), and its minimum over the slider is at one of them."""
+    return np.array([[1.0, design.length - x, y - 0.5 * design.width]
+                     for x in (0.0, design.length) for y in (0.0, design.width)])
+
+
 def spacing(design: SliderDesign, attitude: Attitude, x, y) -> np.ndarray:
     """h(x, y) (m) at points of the slider frame for the given attitude."""
     return SurfaceSamples(design, x, y).spacing(attitude)
