@@ -2,7 +2,9 @@
 
 A run that fails midway (coupling not converged, an FMU error, Ctrl-C) still writes the time
 series computed so far and a summary.json whose ``status`` says what happened; then the error
-is raised again for the command line to report.
+is raised again for the command line to report. Ctrl-C stops between two steps (and writes a
+checkpoint when the run keeps them; orchestrator/interrupt.py); without a terminal, a line every
+minute reports the run's progress (orchestrator/progress.py).
 """
 from __future__ import annotations
 
@@ -12,13 +14,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
-from tqdm import tqdm
-
 from .cases import Case
 from .contract import require
 from .coupling import RAMP_FORCES, CoupledSystem, CouplingSettings
 from .errors import RunError, UsageError
 from .fmu import Fmu, FmuError, read_description
+from .interrupt import StopRequest
+from .progress import RunProgress
 from .ramp import RampContact
 from .results import Recorder, write_json
 
@@ -98,21 +100,29 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
             record(0.0, 0, 0.0)
         status, error = "completed", None
         t = first * settings.dt
+        clearance = recorder.names.index("bearing.min_clearance")
+        stop = StopRequest(f"case {case.name}")
         try:
-            bar = tqdm(total=n_steps, initial=first, desc=f"case {case.name}", unit="step",
-                       disable=None if settings.progress else True, leave=False, mininterval=0.5)
-            with bar:
+            with stop, RunProgress(case.name, n_steps, first, settings.progress) as progress:
                 for k in range(first, n_steps):
                     t = k * settings.dt
                     report = system.step(t, settings.dt)
                     record(t + settings.dt, report.iterations, report.residual)
-                    bar.update()
+                    progress.update(k + 1, t + settings.dt, report.iterations, report.substeps,
+                                    recorder.data[-1, clearance])
                     if checkpoints is not None:
                         checkpoints.after_step(k + 1, n_steps, system, recorder)
+                    if stop.requested:  # between two steps: a consistent state to resume from
+                        if checkpoints is not None:
+                            checkpoints.save(k + 1, system, recorder)
+                        raise KeyboardInterrupt
         except KeyboardInterrupt:
             status, error = "interrupted", "interrupted by the user"
         except (FmuError, RuntimeError) as exc:
-            status, error = "failed", str(exc) if "t = " in str(exc) else f"in the step from t = {t:.9g} s: {exc}"
+            if stop.requested:  # a second Ctrl-C inside an FMU's doStep: the FMU reports it as an error
+                status, error = "interrupted", f"interrupted by the user inside a step ({exc})"
+            else:
+                status, error = "failed", str(exc) if "t = " in str(exc) else f"in the step from t = {t:.9g} s: {exc}"
     summary = summarize(case, recorder, settings, static, status, error, time.perf_counter() - started)
     summary["coupling"]["halved_steps"] = system.halved_steps
     summary["bearing_fmu"] = str(bearing_fmu)

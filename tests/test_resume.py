@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import pickle
+import signal
 
 import numpy as np
 import pytest
@@ -90,6 +91,57 @@ def test_an_interrupted_run_resumes_to_bit_identical_results(built_fmus, tmp_pat
         assert same(pickle.loads(a[role]), pickle.loads(b[role])), role
     assert (whole / "timeseries.csv").read_bytes() == (cut / "timeseries.csv").read_bytes()
     assert np.max(np.abs(a["recorder"]["data"][:, a["recorder"]["names"].index("disk.displacement")])) > 1e-6
+
+
+def signals_in_passes(monkeypatch, signals: dict[int, int]) -> None:
+    """A real signal (``signals[pass]``) in the middle of coupling passes (after the structure's doStep)."""
+    original = coupling.CoupledSystem._pass
+    count = {"n": 0}
+
+    def _pass(self, t, h, x):
+        count["n"] += 1
+        if count["n"] in signals:
+            signal.raise_signal(signals[count["n"]])
+        return original(self, t, h, x)
+
+    monkeypatch.setattr(coupling.CoupledSystem, "_pass", _pass)
+    # the default handlers of an interactive run (an earlier test may have left others), so the run
+    # installs its own: a SIGTERM it did not catch would end the test session
+    defaults = {signal.SIGINT: signal.default_int_handler, signal.SIGTERM: signal.SIG_DFL}
+    monkeypatch.setattr(signal, "getsignal", lambda sig: defaults[sig])
+
+
+@pytest.mark.parametrize("signals", [{200: signal.SIGINT}, {200: signal.SIGTERM}, {200: signal.SIGINT, 201: signal.SIGINT}],
+                         ids=["ctrl-c", "sigterm", "ctrl-c-twice"])
+def test_a_signal_inside_a_step_stops_after_it_with_the_results_so_far(built_fmus, tmp_path, monkeypatch, signals):
+    """Reference: the same run without interruption. A first Ctrl-C (or SIGTERM) in the middle of a
+    coupling pass lets that step converge as usual (its row is bit-identical to the uninterrupted
+    run's, so it was neither discarded nor halved) and stops the run after it with a checkpoint
+    there, which resumes to the uninterrupted result; a second Ctrl-C stops at once, keeping the
+    steps before."""
+    run_case(CASE, built_fmus["structure"], built_fmus["linear"], settings("iqn-ils"), tmp_path / "whole")
+    whole = json.loads((tmp_path / "whole" / "III" / "summary.json").read_text())
+    previous = {sig: signal.getsignal(sig) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        with monkeypatch.context() as patch:
+            signals_in_passes(patch, signals)
+            with pytest.raises(KeyboardInterrupt):
+                run_case(CASE, built_fmus["structure"], built_fmus["linear"], settings("iqn-ils"), tmp_path / "cut",
+                         checkpoint_every=1000)
+    finally:
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    cut = tmp_path / "cut" / "III"
+    summary = json.loads((cut / "summary.json").read_text())
+    assert summary["status"] == "interrupted" and 0 < summary["steps"] < whole["steps"]
+    rows = summary["steps"] + 1
+    a = np.loadtxt(tmp_path / "whole" / "III" / "timeseries.csv", delimiter=",", skiprows=1)[:rows]
+    b = np.loadtxt(cut / "timeseries.csv", delimiter=",", skiprows=1)
+    assert np.array_equal(a, b)
+    if len(signals) == 1:
+        assert Checkpoint(cut).meta["step"] == summary["steps"]
+        assert resume_run(cut, progress=False)["steps"] == whole["steps"]
+        assert ((tmp_path / "whole" / "III" / "timeseries.csv").read_bytes() == (cut / "timeseries.csv").read_bytes())
 
 
 def test_checkpoint_and_resume_from_the_command_line(built_fmus, tmp_path, monkeypatch, capsys):
