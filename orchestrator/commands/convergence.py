@@ -11,7 +11,8 @@ def register(subparsers) -> None:
                               description="Run a case at (dt, tol), (dt/2, tol) and (dt, tol/10) and report the "
                                           "relative change of every summary value.")
     p.add_argument("--case", default="all", help="I, II, III or all (default)")
-    p.add_argument("--bearing", default="linear", help="linear, or the path of a bearing FMU")
+    p.add_argument("--bearing", default="reynolds",
+                   help="reynolds (default, as for run), quasistatic, linear, or the path of a bearing FMU")
     p.add_argument("--t-end", type=float, default=5e-3, metavar="S")
     p.add_argument("--dt", type=float, default=1e-6, metavar="S")
     p.add_argument("--tolerance", type=float, default=1e-6)
