@@ -25,7 +25,8 @@ At rho_inf = 1 (alpha_m = alpha_f = 1/2, c_m = a_f = a_m = 1) the last two terms
 the equation of motion at t0, zero for every state this integrator produces, and the step is the
 average-acceleration step exactly; it is then skipped. f0 is the load the state was reached
 with (NewmarkState.f). The factorization of K_eff is kept and reused while h does not change
-(dense LU for reduced models, sparse LU for full ones).
+(dense LU for reduced models, sparse LU for full ones, or the matrices' own ``factorize()`` for
+structured ones such as modal_form.DiagonalPlusLowRank).
 """
 from __future__ import annotations
 
@@ -63,7 +64,8 @@ class NewmarkState:
 
 
 class NewmarkIntegrator:
-    """Steps a linear second-order system; matrices dense (ndarray) or scipy.sparse."""
+    """Steps a linear second-order system; matrices dense (ndarray), scipy.sparse, or structured
+    (``@``, sums, scalar multiples and ``factorize()``, as modal_form.DiagonalPlusLowRank)."""
 
     def __init__(self, M, C, K, rho_inf: float = 1.0):
         if not (math.isfinite(rho_inf) and 0.0 <= rho_inf <= 1.0):
@@ -84,7 +86,9 @@ class NewmarkIntegrator:
 
     def _factorize(self, h: float) -> None:
         K_eff = self.K + (self.gamma / (self.beta * h)) * self.C + (self._c_m / (self.beta * h * h)) * self.M
-        if self.sparse:
+        if hasattr(K_eff, "factorize"):
+            self._solve = K_eff.factorize()
+        elif self.sparse:
             self._solve = spla.splu(sp.csc_matrix(K_eff)).solve
         else:
             lu = sla.lu_factor(np.asarray(K_eff))
@@ -94,6 +98,8 @@ class NewmarkIntegrator:
     def initial_acceleration(self, x: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.ndarray:
         """a0 from the equation of motion at the start time."""
         rhs = f - self.C @ v - self.K @ x
+        if hasattr(self.M, "factorize"):
+            return self.M.factorize()(rhs)
         if self.sparse:
             return spla.spsolve(sp.csc_matrix(self.M), rhs)
         return np.linalg.solve(np.asarray(self.M), rhs)

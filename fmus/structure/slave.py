@@ -9,7 +9,9 @@ outputs the absolute port kinematics y0 + Cq q + Cv q' (static attitude, design 
 The integrator (newmark.py) is Newmark average acceleration for integrator.rho_infinity = 1 and
 generalized-alpha below it (default 0.8: modes the step cannot resolve, such as a stiff contact
 at a slider corner, are damped rather than left ringing). The factorization is kept while h is
-unchanged. State: (q, q', q'', load at the state's time) and the time.
+unchanged. When the model's damping is Rayleigh plus the bearings' low-rank damping, the slave
+integrates in the model's modal coordinates (modal_form.py: the same equations, one step O(n r)
+instead of O(n^2)). State: (q, q', q'', load at the state's time) in those coordinates and the time.
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ from ..contract import STRUCTURE
 from ..fmi.slave import ContractSlave
 from ..fmi.variables import Var
 from .lumped import lumped_drive
+from .modal_form import modal_system
 from .newmark import NewmarkIntegrator, NewmarkState
 from .reduced_model import ReducedModel
 from .shock import ShockPulse
@@ -133,8 +136,12 @@ class StructureSlave(ContractSlave):
         if not v["ramp.clearance"] > 0.0:
             raise ValueError(f"ramp.clearance = {v['ramp.clearance']!r} m must be positive")
         m = self.model
+        # the model's modal coordinates when its damping is Rayleigh plus low rank (modal_form.py):
+        # the same equations, a step O(n r) instead of O(n^2)
+        system = modal_system(m) or m
+        self._B, self._Cq, self._Cv = system.B, system.Cq, system.Cv
         try:
-            self.integrator = NewmarkIntegrator(m.M, m.C, m.K, rho_inf=v["integrator.rho_infinity"])
+            self.integrator = NewmarkIntegrator(system.M, system.C, system.K, rho_inf=v["integrator.rho_infinity"])
         except ValueError as exc:
             raise ValueError(f"integrator.rho_infinity: {exc}; 0.8-0.9 damps unresolved contact modes") from None
         self._in_cols = [(m.input_index(col), name, offset) for col, (name, offset) in _LOADS.items()]
@@ -156,16 +163,16 @@ class StructureSlave(ContractSlave):
         total = self.pulse.acceleration(t) + v["base.acceleration"]
         u[self._base_col] = total
         v["base.total_acceleration"] = total
-        return self.model.B @ u
+        return self._B @ u
 
     def step(self, t: float, h: float) -> None:
         self.state = self.integrator.step(self.state, self._load(t + h), h)
         self._write_outputs()
 
     def _write_outputs(self) -> None:
-        m, s, v = self.model, self.state, self.values
-        y = m.Cq @ s.x + m.Cv @ s.v
-        ydot = m.Cq @ s.v + m.Cv @ s.a
+        s, v = self.state, self.values
+        y = self._Cq @ s.x + self._Cv @ s.v
+        ydot = self._Cq @ s.v + self._Cv @ s.a
         for out, row, offset in self._out_rows:
             v[out] = float(y[row]) + (v[offset] if offset else 0.0)
         for out, row in self._rate_rows:
