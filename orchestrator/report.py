@@ -89,6 +89,9 @@ def write_report(summaries: dict[str, dict], figures: dict[str, Path], folder: P
         lines.append(f"| {name} | {s['description']} ({s['structure_model']}) | {s['status']} | "
                      f"{s['coupling']['mean_iterations']:.2f}, {s['coupling']['max_iterations']} | "
                      f"{s['wall_time_s']:.1f} s |")
+    warned = [(name, w) for name, s in summaries.items() for w in s.get("warnings", [])]
+    if warned:
+        lines += ["", "**Warnings**", ""] + [f"- case {name}: {w}" for name, w in warned]
     lines += ["", "## Against the reference paper", "",
               f"✓: within {TOLERANCE * 100:.0f} % of the paper (or the same yes/no); ✗: not, with the deviation.", "",
               "| case | quantity | this run | paper | |", "|---|---|---|---|---|"]

@@ -27,6 +27,11 @@ from .results import Recorder, write_json
 #: the minimum clearance above which the slider counts as lifted off the disk: two orders of
 #: magnitude above the ~11 nm flying height, where the air bearing no longer carries the slider
 LIFTOFF_CLEARANCE = 1e-6  # m
+#: slider tilt against the disk beyond which a run leaves what the models describe: the structure is
+#: linear (small rotations) and its gimbal has no limiters or dimple separation, whose travel in a real
+#: suspension is tens of um over the slider's half-length (~0.05-0.1 rad); the bearing and HDI
+#: spacing is the small-angle plane of docs/interface.md
+MAX_MODELLED_TILT = 0.05  # rad
 
 
 @dataclass(frozen=True)
@@ -146,6 +151,14 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
     iterations = col("coupling.iterations")[1:]
     clearance = col("bearing.min_clearance")
     contact = col("bearing.contact_force")
+    tilt_history = np.maximum(np.abs(col("slider.pitch")), np.abs(col("slider.roll")))
+    tilt = float(np.max(tilt_history))
+    warnings = []
+    if tilt > MAX_MODELLED_TILT:
+        first = float(t[np.argmax(tilt_history > MAX_MODELLED_TILT)])
+        warnings.append(f"from t = {first * 1e3:.3f} ms the slider tilts up to {tilt * 1e3:.0f} mrad against the disk, "
+                        f"beyond the {MAX_MODELLED_TILT * 1e3:.0f} mrad the linear structure (no gimbal limiters, no "
+                        "dimple separation) and the small-angle spacing describe: later values are not physical")
     return {
         "case": case.name,
         "description": case.description,
@@ -171,6 +184,9 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
         "base_displacement_spindle_max_m": float(np.max(np.abs(col("base.displacement_spindle")))),
         "base_displacement_pivot_max_m": float(np.max(np.abs(col("base.displacement_pivot")))),
         "liftoff": bool(np.max(clearance) > LIFTOFF_CLEARANCE),
+        "max_slider_tilt_rad": tilt,
+        "max_slider_speed_m_s": float(np.max(np.abs(col("slider.flying_height_rate")))),
+        "warnings": warnings,
         "head_disk_contact": bool(np.max(contact) > 0.0 or np.min(clearance) <= 0.0),
         "coupling": {
             "mode": settings.coupling.mode,

@@ -125,3 +125,5 @@ def _report(summary: dict, folder: Path) -> None:
           f"ramp contact {'yes' if summary['ramp_contact'] else 'no'}, "
           f"{summary['coupling']['mean_iterations']:.2f} iterations/step, {summary['wall_time_s']:.1f} s "
           f"-> {folder}", file=sys.stdout)
+    for warning in summary.get("warnings", []):
+        print(f"  warning: {warning}", file=sys.stdout)
