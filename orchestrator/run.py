@@ -27,11 +27,11 @@ from .results import Recorder, write_json
 #: the minimum clearance above which the slider counts as lifted off the disk: two orders of
 #: magnitude above the ~11 nm flying height, where the air bearing no longer carries the slider
 LIFTOFF_CLEARANCE = 1e-6  # m
-#: slider tilt against the disk beyond which a run leaves what the models describe: the structure is
-#: linear (small rotations) and its gimbal has no limiters or dimple separation, whose travel in a real
-#: suspension is tens of um over the slider's half-length (~0.05-0.1 rad); the bearing and HDI
-#: spacing is the small-angle plane of docs/interface.md
-MAX_MODELLED_TILT = 0.05  # rad
+#: slider tilt against the disk beyond which a run leaves what the models describe. A lifted slider
+#: over a disk bent by 500 um sees disk slopes of ~0.05 rad, which is physical; but the structure
+#: is linear and its gimbal has no limiters or dimple separation, whose travel in a real
+#: suspension is tens of um over the slider's half-length (0.4 mm), i.e. at most ~0.1 rad
+MAX_MODELLED_TILT = 0.1  # rad
 
 
 @dataclass(frozen=True)
