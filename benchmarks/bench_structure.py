@@ -2,12 +2,14 @@
 full time integration (Newmark, same step) with the output difference.
 
     python benchmarks/bench_structure.py [--model drive|grillage] [--sizes 1 1.5 2 3] [--repeats 3]
-                                         [--full-max-dof 100000] [--steps 4000] [--dt 1e-6]
+                                         [--full-max-dof 100000] [--steps 4000] [--dt 1e-6] [--merge]
 
 For each size (the drive's refine, or the grillage's cells per side / 8) a fresh Python process
 assembles the FE model and reduces it with the library defaults (200 kHz target; medians over
 --repeats) and reports its peak resident memory (getrusage ru_maxrss: build and reduction
-together, the process starts empty). Then a 2 ms half-sine base shock of 400 g is integrated for
+together, the process starts empty; ``peak_rss_reduction_bytes`` before the time integration,
+``peak_rss_bytes`` after it), the entries of K's sparse LU and the resident memory after the
+factorization (what :mod:`fmus.structure.mor.memory` estimates), and the size rule's history. Then a 2 ms half-sine base shock of 400 g is integrated for
 --steps steps at --dt with the reduced model and, up to --full-max-dof DOFs, with the full sparse
 model (both by fmus/structure/newmark.py at the same step); the port outputs are compared
 (largest difference relative to each output's peak) and the wall times give the speed ratio.
@@ -93,11 +95,18 @@ def one_size(args) -> dict:
         t0 = time.perf_counter()
         red = reduce_with_modes(full, f_target_hz=args.f_target, progress=args.progress)
         t_red.append(time.perf_counter() - t0)
+    info = red.info
     row = dict(model=args.model, size=size, full_dof=int(full.n), reduced_dof=int(red.n),
                build_s=statistics.median(t_build), reduce_s=statistics.median(t_red),
-               krylov_s=red.info["reduction_time_s"], modes_s=red.info["modes_time_s"], repeats=args.repeats,
-               peak_rss_after_build_bytes=rss_build, peak_rss_bytes=peak_rss_bytes(),
-               converged=bool(red.info["converged"]), steps=args.steps, dt_s=args.dt)
+               krylov_s=info["reduction_time_s"], modes_s=info["modes_time_s"], repeats=args.repeats,
+               peak_rss_after_build_bytes=rss_build, peak_rss_reduction_bytes=peak_rss_bytes(),
+               peak_rss_bytes=peak_rss_bytes(), nnz_K=int(full.K.nnz),
+               factor_entries=info.get("factor_entries"), resident_after_factor_bytes=info.get("resident_after_factor_bytes"),
+               resident_end_of_reduction_bytes=info.get("resident_end_bytes"),
+               basis_bytes=8 * int(full.n) * int(red.n), basis_capacity=info.get("basis_capacity"),
+               memory_limit_bytes=info.get("memory_limit_bytes"), stopped_by=info.get("stopped_by"),
+               size_history=[(h["size"], h["change"], h["pointwise"]) for h in info.get("size_history", [])],
+               converged=bool(info["converged"]), steps=args.steps, dt_s=args.dt)
     pulse = ShockPulse("half-sine", 400.0, 2e-3, 0.0)
     y_red, t_rom = integrate(red.M, red.C, red.K, red.B, red.Cq, pulse, args.dt, args.steps)
     row["reduced_integration_s"] = t_rom
@@ -129,12 +138,18 @@ def main() -> None:
     ap.add_argument("--full-max-dof", type=int, default=100_000,
                     help="integrate the full model only up to this many DOFs (its sparse LU grows fast)")
     ap.add_argument("--progress", action="store_true")
+    ap.add_argument("--merge", action="store_true",
+                    help="keep the other sizes already in --out (rows of the same model and size are replaced)")
     ap.add_argument("--out", type=Path, default=Path(__file__).with_name("bench_structure.json"))
     ap.add_argument("--one", type=float, help=argparse.SUPPRESS)  # worker: one size, JSON on stdout
     args = ap.parse_args()
     if args.one is not None:
         print("RESULT " + json.dumps(one_size(args)), flush=True)
         return
+    kept = []
+    if args.merge and args.out.is_file():
+        kept = [r for r in json.loads(args.out.read_text())
+                if not (r.get("model") == args.model and r.get("size") in args.sizes)]
     results = []
     for size in args.sizes:
         cmd = [sys.executable, __file__, "--one", str(size)] + [
@@ -152,7 +167,8 @@ def main() -> None:
         row["load_average"] = os.getloadavg()[0]
         results.append(row)
         print(json.dumps(row), flush=True)
-        args.out.write_text(json.dumps(results, indent=1))  # after every size: a long run keeps what it has
+        rows = sorted(kept + results, key=lambda r: (r.get("model", ""), r.get("size", 0)))
+        args.out.write_text(json.dumps(rows, indent=1))  # after every size: a long run keeps what it has
     print(f"wrote {args.out}")
 
 

@@ -13,7 +13,8 @@ worst pairs, the lowest 20 eigenfrequencies, the static response, symmetry and d
 
 Writes benchmarks/verify_drive_reduction.json and verify_drive_reduction.png (full and
 reduced |H| overlaid for slider.gap / slider.force and disk.displacement / base.acceleration,
-and their relative error).
+and their relative error), and the same errors of every smaller model the size rule checked on
+the way (the leading blocks of the nested reduced model: ``truncations``).
 """
 from __future__ import annotations
 
@@ -28,11 +29,14 @@ import matplotlib
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
+import scipy.linalg as sla  # noqa: E402
 
 from fmus.structure.fe import build_drive  # noqa: E402
 from fmus.structure.library import reduce_with_modes, reduced_model  # noqa: E402
 from fmus.structure.mor.frf import frf_pair_errors  # noqa: E402
-from fmus.structure.mor.verify import verify_reduction  # noqa: E402
+from fmus.structure.mor.modal_response import modal_response  # noqa: E402
+from fmus.structure.mor.reduce import rayleigh_coefficients_of  # noqa: E402
+from fmus.structure.mor.verify import band_errors, verify_reduction  # noqa: E402
 
 PLOTTED = (("slider.gap", "slider.force"), ("disk.displacement", "base.acceleration"))
 
@@ -70,6 +74,28 @@ def plot(results: dict, path: Path) -> None:
     plt.close(fig)
 
 
+def truncation_study(red, freqs, H, f_full) -> list[dict]:
+    """Errors of the leading k x k blocks of the reduced model against the full model, for each
+    size k the size rule checked. The basis is nested (each block is appended, the reduced
+    matrices keep the Krylov order), so the leading block of size k *is* the reduced model the
+    reduction would have returned had it stopped at k: this shows how much of the final size the
+    issue's tolerances need. Responses by mor.modal_response (exact), frequencies by eigh."""
+    ray = rayleigh_coefficients_of(red)
+    w = 2 * np.pi * freqs
+    rows = []
+    sizes = sorted({int(h["size"]) for h in red.info.get("size_history", [])} | {red.n})
+    for k in sizes:
+        K, C, M = (np.asarray(A)[:k, :k] for A in (red.K, red.C, red.M))
+        Hk = modal_response(K, C, M, np.asarray(red.B)[:k], np.asarray(red.Cq)[:, :k], np.asarray(red.Cv)[:, :k],
+                            w, rayleigh=ray)
+        bands = [band_errors(freqs, H, Hk, red.inputs, red.outputs, b) for b in (20e3, 100e3)]
+        f_red = np.sqrt(np.maximum(sla.eigh(K, M, eigvals_only=True), 0.0))[:len(f_full)] / (2 * np.pi)
+        rows.append(dict(size=k, frf_error_20khz=bands[0]["max_error"], frf_error_100khz=bands[1]["max_error"],
+                         worst_100khz=bands[1]["worst_pairs"][0] if bands[1]["worst_pairs"] else None,
+                         eigen_error=float(np.abs(f_red / f_full - 1.0).max()) if len(f_red) == len(f_full) else None))
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
     ap.add_argument("--variants", nargs="+", default=["aluminum", "rigid"], choices=("aluminum", "rigid"))
@@ -96,6 +122,11 @@ def main() -> None:
                    damping_patterns=red.info.get("damping_patterns"))
         for b in rep["frf"]:
             b.pop("pairs")  # the five worst are kept
+        rep["truncations"] = truncation_study(red, freqs, H, np.asarray(rep["eigen"]["full_hz"]))
+        rep["size_history"] = red.info.get("size_history")
+        for t in rep["truncations"]:
+            print(f"  {v} truncated to {t['size']:5d}: FRF <= 20 kHz {t['frf_error_20khz']:.2e}, "
+                  f"<= 100 kHz {t['frf_error_100khz']:.2e}, eigen {t['eigen_error']:.1e}", flush=True)
         report["variants"][v] = rep
         curves[v] = (freqs, H, Hr, red)
         short = {b["band_hz"]: (b["max_error"], b["worst_pairs"][0]["output"], b["worst_pairs"][0]["input"])

@@ -80,3 +80,29 @@ def test_build_drive_json(tmp_path, monkeypatch, capsys):
     assert out["variant"] == "rigid" and out["reduced_dof"] < out["full_dof"]
     assert main(["structure", "modes", "--out", str(tmp_path / "modes"), "--count", "6", "--plot", "2"]) == 0
     assert (tmp_path / "modes" / "mode_01.png").is_file()
+
+
+@pytest.mark.parametrize("flag", ["--tol", "--rtol"])
+@pytest.mark.parametrize("value", ["0", "-0.001", "nan"])
+def test_size_rule_tolerances_must_be_positive(export, capsys, flag, value):
+    """A non-positive (or NaN) size-rule tolerance is a one-line usage error naming the flag, raised
+    before anything is built."""
+    assert main(["structure", "build", "--variant", "rigid", flag, value]) == 2
+    err = capsys.readouterr().err
+    assert flag in err and "positive" in err and "Traceback" not in err
+
+
+def test_rtol_reaches_the_size_rule_cache_key_and_json(export, capsys):
+    """--tol and --rtol are passed to the reduction's size rule (a looser rule gives a smaller or
+    equal model), echoed in --json, and part of the cache key (a different rtol is not served the
+    cached model of another)."""
+    base = ["structure", "build", "--from", str(export / "K.mtx"), str(export / "M.matrix"),
+            "--ports", str(export / "ports.json"), "--f-target", "10000", "--json"]
+    assert main(base + ["--tol", "1e-3", "--rtol", "0.05"]) == 0
+    tight = json.loads(capsys.readouterr().out)
+    assert main(base + ["--tol", "1e-1", "--rtol", "0.5"]) == 0
+    loose = json.loads(capsys.readouterr().out)
+    assert (tight["tol"], tight["rtol"]) == (1e-3, 0.05) and (loose["tol"], loose["rtol"]) == (0.1, 0.5)
+    assert loose["cached"] is False and loose["model_file"] != tight["model_file"]
+    assert loose["reduced_dof"] <= tight["reduced_dof"]
+    assert ReducedModel.load(loose["model_file"]).info["rtol"] == 0.5

@@ -26,6 +26,10 @@ from .reduced_model import ReducedModel
 
 #: a reduced mode pairs with a full one when their MAC reaches this value
 MAC_PAIRED = 0.9
+#: the basis (columns) planned for when checking that a drive fits in memory before building it:
+#: the aluminum drive's reduced size at the default 200 kHz target is 828 (refine 1), 897 (1.5)
+#: and 897 (3) DOF (docs/mor.md); a higher target is planned for proportionally more
+PLANNED_BASIS_COLUMNS = 1000
 _CODE_VERSION = None
 
 
@@ -75,16 +79,17 @@ def _params_payload(params):
 
 
 def reduce_with_modes(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: float = 1e-3,
-                      n_modes: int = 20, progress: bool = False, source: str = "full model") -> ReducedModel:
+                      n_modes: int = 20, progress: bool = False, source: str = "full model",
+                      rtol: float = 5e-2) -> ReducedModel:
     """Reduce a FullModel and record its lowest n_modes beside the reduced model's paired modes."""
     from .mor import full_modes, match_modes, reduce_model, reduced_modes
 
-    red = reduce_model(full, f_target_hz=f_target_hz, expansion_hz=expansion_hz, tol=tol,
+    red = reduce_model(full, f_target_hz=f_target_hz, expansion_hz=expansion_hz, tol=tol, rtol=rtol,
                        progress=progress, source=source)
     t0 = time.perf_counter()
     f_full, phi = full_modes(full, n_modes, solve=red.solve_K, source=source)
     f_red, psi = reduced_modes(red)
-    best, mac = match_modes(phi, full.M, red.basis, psi)
+    best, mac = match_modes(phi, full.M, red.basis, psi, Mr=red.M)
     red.info.update(
         frequencies_hz=f_full.tolist(),
         reduced_frequencies_hz=[float(f_red[b]) if m >= MAC_PAIRED else None for b, m in zip(best, mac)],
@@ -110,21 +115,40 @@ def _cached(key: str, label: str, make, use_cache: bool) -> ReducedModel:
     return model
 
 
+def check_drive_fits(variant: str, refine: float, params=None, f_target_hz: float = 200e3) -> dict:
+    """Raise ModelSizeError (a ValueError) before anything is built when building and reducing the
+    drive would not fit in memory: the model (build peak), the LU of K and a basis of
+    PLANNED_BASIS_COLUMNS (scaled with the frequency target), by :mod:`.mor.memory`'s estimates."""
+    from .fe import plan_drive
+    from .fe.drive import ModelSizeError
+    from .mor.memory import ReductionMemoryError, check_fits, default_limit_bytes
+
+    plan = plan_drive(variant, refine, params)
+    columns = int(np.ceil(PLANNED_BASIS_COLUMNS * max(1.0, f_target_hz / 200e3)))
+    try:
+        return check_fits(int(plan["full_dof"]), columns, default_limit_bytes(),
+                          f"drive ({variant}, refine = {refine:g})", "building and reducing the model",
+                          extra_bytes=float(plan["memory_bytes"]))
+    except ReductionMemoryError as exc:
+        raise ModelSizeError(str(exc)) from None
+
+
 def reduced_model(variant: str = "aluminum", refine: float = 1, params=None, f_target_hz: float = 200e3,
                   expansion_hz=(0.0,), tol: float = 1e-3, n_modes: int = 20, use_cache: bool = True,
-                  progress: bool = False) -> ReducedModel:
+                  progress: bool = False, rtol: float = 5e-2) -> ReducedModel:
     """The reduced FE drive model (built, reduced and cached; see the module docstring)."""
     from .fe import build_drive
 
     payload = dict(kind="drive", variant=variant, refine=refine, params=_params_payload(params),
-                   f_target_hz=f_target_hz, expansion_hz=list(expansion_hz), tol=tol, n_modes=n_modes)
+                   f_target_hz=f_target_hz, expansion_hz=list(expansion_hz), tol=tol, rtol=rtol, n_modes=n_modes)
     key = cache_key(payload)
 
     def make():
+        check_drive_fits(variant, refine, params, f_target_hz)
         t0 = time.perf_counter()
         full = build_drive(variant=variant, refine=refine, params=params, progress=progress)
         build_time = time.perf_counter() - t0
-        red = reduce_with_modes(full, f_target_hz, expansion_hz, tol, n_modes, progress, f"drive ({variant})")
+        red = reduce_with_modes(full, f_target_hz, expansion_hz, tol, n_modes, progress, f"drive ({variant})", rtol)
         summary = full.info.get("summary", {}) if isinstance(full.info.get("summary"), dict) else {}
         red.info.update({k: v for k, v in summary.items() if k not in red.info})
         red.info.update(variant=variant, refine=refine, build_time_s=build_time)
@@ -135,7 +159,7 @@ def reduced_model(variant: str = "aluminum", refine: float = 1, params=None, f_t
 
 def imported_reduced_model(stiffness, mass, ports, damping=None, mapping=None, f_target_hz: float = 200e3,
                            expansion_hz=(0.0,), tol: float = 1e-3, n_modes: int = 20, use_cache: bool = True,
-                           progress: bool = False) -> ReducedModel:
+                           progress: bool = False, rtol: float = 5e-2) -> ReducedModel:
     """A reduced model from exported matrices (see :mod:`.importers`), cached by the files' contents."""
     from .importers import ImportFormatError, import_model, read_ports
 
@@ -150,14 +174,14 @@ def imported_reduced_model(stiffness, mass, ports, damping=None, mapping=None, f
             raise ImportFormatError(path, f"{name} file not found")
         digests[name] = file_digest(path)
     payload = dict(kind="import", files=digests, f_target_hz=f_target_hz, expansion_hz=list(expansion_hz),
-                   tol=tol, n_modes=n_modes)
+                   tol=tol, rtol=rtol, n_modes=n_modes)
     key = cache_key(payload)
 
     def make():
         t0 = time.perf_counter()
         full = import_model(stiffness, mass, spec, damping=damping, mapping=mapping)
         build_time = time.perf_counter() - t0
-        red = reduce_with_modes(full, f_target_hz, expansion_hz, tol, n_modes, progress, f"import of {stiffness}")
+        red = reduce_with_modes(full, f_target_hz, expansion_hz, tol, n_modes, progress, f"import of {stiffness}", rtol)
         red.info.update(variant="imported", build_time_s=build_time,
                         **{k: str(v) for k, v in files.items() if v is not None})
         return red

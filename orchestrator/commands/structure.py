@@ -1,6 +1,6 @@
 """``hddshock structure``: build the reduced structure model, list and draw the full model's modes.
 
-    hddshock structure build [--variant aluminum|rigid] [--refine N] [--out FILE] [--json]
+    hddshock structure build [--variant aluminum|rigid] [--refine N] [--tol T] [--rtol R] [--out FILE] [--json]
     hddshock structure build --from K.mtx M.mtx [C.mtx] --ports ports.json [--mapping FILE] [--json]
     hddshock structure modes [--variant ...] [--refine N] [--count N] [--out DIR]
 
@@ -40,7 +40,12 @@ def register(subparsers) -> None:
     build.add_argument("--mapping", metavar="FILE", help="DOF mapping of the export (ANSYS .mapping); overrides the port file's")
     build.add_argument("--f-target", type=float, default=200e3, metavar="HZ",
                        help="keep the port response up to this frequency (default 200000 Hz)")
-    build.add_argument("--tol", type=float, default=1e-3, help="convergence tolerance of the reduction (default 1e-3)")
+    build.add_argument("--tol", type=float, default=1e-3,
+                       help="size rule: change of the estimated port response between two sizes, relative to "
+                            "each port pair's peak up to --f-target, that stops the growth (default 1e-3)")
+    build.add_argument("--rtol", type=float, default=5e-2,
+                       help="size rule: pointwise relative change of the estimated port response up to "
+                            "--f-target / 2 that stops the growth, together with --tol (default 5e-2)")
     build.add_argument("--out", metavar="FILE", help="also write the reduced model here (.npz)")
     build.add_argument("--no-cache", action="store_true", help="rebuild even if a cached model exists")
     build.add_argument("--json", action="store_true", help="print one JSON object with the model's summary")
@@ -64,8 +69,9 @@ def handle_build(args) -> int:
     _check_common(args)
     if not args.f_target > 0:
         raise UsageError(f"--f-target {args.f_target:g}: the frequency target must be positive (Hz)")
-    if not args.tol > 0:
-        raise UsageError(f"--tol {args.tol:g}: the tolerance must be positive")
+    for flag, value in (("--tol", args.tol), ("--rtol", args.rtol)):
+        if not value > 0 or value != value or value == float("inf"):
+            raise UsageError(f"{flag} {value:g}: the tolerance must be a positive number (e.g. {flag} 1e-3)")
     from fmus.structure import library
     from fmus.structure.importers import ImportFormatError
     from fmus.structure.mor import StructureModelError
@@ -82,13 +88,13 @@ def handle_build(args) -> int:
                     raise UsageError(f"{f}: file not found")
             K, M, *C = args.from_files
             model = library.imported_reduced_model(K, M, args.ports, damping=C[0] if C else None,
-                                                   mapping=args.mapping, f_target_hz=args.f_target, tol=args.tol,
+                                                   mapping=args.mapping, f_target_hz=args.f_target, tol=args.tol, rtol=args.rtol,
                                                    use_cache=not args.no_cache, progress=progress)
         else:
             if args.ports or args.mapping:
                 raise UsageError("--ports and --mapping belong to --from (imported matrices)")
             model = library.reduced_model(variant=args.variant, refine=args.refine, f_target_hz=args.f_target,
-                                          tol=args.tol, use_cache=not args.no_cache, progress=progress)
+                                          tol=args.tol, rtol=args.rtol, use_cache=not args.no_cache, progress=progress)
     except (ImportFormatError, StructureModelError) as exc:
         raise UsageError(str(exc)) from None
     except ValueError as exc:  # the FE model's parameter and size errors
@@ -108,14 +114,16 @@ def handle_build(args) -> int:
         reduced_dof=model.n, frequencies_hz=info.get("frequencies_hz"),
         reduced_frequencies_hz=info.get("reduced_frequencies_hz"), mode_mac=info.get("mode_mac"),
         build_time_s=info.get("build_time_s"), reduction_time_s=info.get("reduction_time_s"),
-        f_target_hz=info.get("f_target_hz"), converged=info.get("converged"), cached=info.get("cached"),
+        f_target_hz=info.get("f_target_hz"), tol=info.get("tol"), rtol=info.get("rtol"), converged=info.get("converged"),
+        stopped_by=info.get("stopped_by"), cached=info.get("cached"),
         model_file=str(path),
     )
     if args.json:
         print(json.dumps(summary))
     else:
         print(f"{summary['variant']}: {summary['full_dof']} DOF reduced to {summary['reduced_dof']} "
-              f"(port response to {summary['f_target_hz'] / 1e3:g} kHz{'' if summary['converged'] else ', NOT converged'})")
+              f"(port response to {summary['f_target_hz'] / 1e3:g} kHz"
+              f"{'' if summary['converged'] else ', NOT converged: stopped by ' + str(summary['stopped_by'])})")
         print(f"  build {summary['build_time_s']:.1f} s, reduction {summary['reduction_time_s']:.1f} s"
               f"{' (cached)' if summary['cached'] else ''}")
         print("  mode   full Hz      reduced Hz")

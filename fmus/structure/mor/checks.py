@@ -129,12 +129,16 @@ def factor_symmetric(A, name: str, source: str, model: FullModel | None = None,
     if positive_definite:
         d = lu.U.diagonal()
         # a pivot is compared with its own diagonal entry (pivots of different DOFs carry
-        # different units): d_i <= 0, or d_i lost all but 1e-14 of K_ii to cancellation (singular)
-        diag = A.diagonal()[lu.perm_c]
+        # different units): d_i <= 0, or d_i lost all but 1e-14 of K_ii to cancellation (singular).
+        # Pivot j belongs to DOF order[j]: SuperLU factors Pr A Pc with Pc[i, perm_c[i]] = 1, so
+        # column j of A Pc is column argsort(perm_c)[j] of A (not perm_c[j]: that mix-up compared
+        # small rotational pivots with translational diagonals and refused the refine-2 drive)
+        order = np.argsort(lu.perm_c)
+        diag = A.diagonal()[order]
         bad = np.flatnonzero(d <= 1e-14 * np.abs(diag))
         if not np.array_equal(lu.perm_r, lu.perm_c) or bad.size:
             if bad.size:
-                dof = int(lu.perm_c[bad[0]])
+                dof = int(order[bad[0]])
                 where = f" (first non-positive pivot {d[bad[0]]:.3g} at {_dof_name(model, dof)})"
             else:
                 where = " (needed off-diagonal pivoting)"

@@ -33,6 +33,10 @@ import numpy as np
 import scipy.sparse as sp
 
 from .checks import StructureModelError, factor_symmetric, solve_columns, solve_refined
+from .memory import ReductionMemoryError, basis_capacity, check_fits, gib, resident_bytes
+
+#: the least basis a reduction must be able to hold: the start block and three more moments
+MIN_BLOCKS = 4
 
 
 @dataclass
@@ -53,18 +57,22 @@ class BlockKrylov:
     capacity: int = 3000
     source: str = "full model"
     model: object = None
+    #: bytes this process may hold in all (None: no limit); the basis is cut to what fits after
+    #: the factorizations, and ReductionMemoryError is raised before them when not even the
+    #: factor and a basis of a few blocks would fit (:mod:`.memory`)
+    memory_limit: float | None = None
     deflated: int = field(init=False, default=0)
 
     def __post_init__(self):
         n = self.K.shape[0]
         self.M = sp.csr_matrix(self.M)
-        # column-major and zero-filled by the allocator (calloc): only the columns written
-        # become resident memory, so the basis never needs to be copied to grow (a copy would
-        # hold the old and the new buffer at once: 2 x 5 GB for 637k DOF x 1000 columns)
-        self._buf = np.zeros((n, self.capacity), order="F")
-        self._size = 0
+        p = self.start.shape[1]
+        self.min_columns = min(self.capacity, MIN_BLOCKS * max(p, 1))
+        if self.memory_limit is not None:
+            self.memory_estimate = check_fits(n, self.min_columns, self.memory_limit, self.source)
         self._solvers = []
         self._next = []
+        self.factor_entries = 0
         for f in self.expansion_hz:
             if f < 0 or not np.isfinite(f):
                 raise StructureModelError(f"expansion frequency {f!r} Hz must be finite and >= 0")
@@ -72,10 +80,29 @@ class BlockKrylov:
             A = self.K if sigma == 0.0 else (sp.csc_matrix(self.K) - sigma * self.M)
             lu = factor_symmetric(A, "K" if sigma == 0.0 else f"K - (2 pi {f:g} Hz)^2 M", self.source,
                                   self.model, positive_definite=(sigma == 0.0))
+            self.factor_entries += int(lu.nnz)
             self._solvers.append(lambda X, lu=lu: solve_columns(lu, X))
             # the start block with mixed-precision iterative refinement: at s = 0 it is K^-1 B,
             # the static response, which the basis then holds to ~1e-12 (plain LU: ~1e-8)
             self._next.append(solve_refined(lu, A, np.asarray(self.start, float)))
+        self.resident_after_factor = resident_bytes()
+        #: the basis capacity asked for, before the memory limit
+        self.requested_capacity = self.capacity
+        if self.memory_limit is not None:
+            # room for the transients of a block: the next blocks, M Q, K Q, C Q (n x p each)
+            reserve = 8.0 * n * p * (2 * len(self.expansion_hz) + 4)
+            self.capacity = basis_capacity(n, self.capacity, self.memory_limit, reserve)
+            if self.capacity < self.min_columns:
+                raise ReductionMemoryError(
+                    f"{self.source}: after the factorization of K ({self.factor_entries:,} entries) only "
+                    f"{self.capacity} basis columns of {n:,} DOFs fit in the {gib(self.memory_limit)} this "
+                    f"process may use (it holds {gib(self.resident_after_factor)}); at least "
+                    f"{self.min_columns} are needed: use a coarser model or a machine with more memory")
+        # column-major and zero-filled by the allocator (calloc): only the columns written
+        # become resident memory, so the basis never needs to be copied to grow (a copy would
+        # hold the old and the new buffer at once: 2 x 5 GB for 637k DOF x 1000 columns)
+        self._buf = np.zeros((n, self.capacity), order="F")
+        self._size = 0
         #: K^-1 (the s = 0 factorization), for eigenvalues and static solutions
         self.factor_K = self._solvers[0] if self.expansion_hz[0] == 0.0 else None
         self._point = 0

@@ -46,13 +46,19 @@ def reduced_modes(model):
     return np.sqrt(np.maximum(lam, 0.0)) / (2 * np.pi), psi
 
 
-def match_modes(phi_full: np.ndarray, M, V: np.ndarray, psi: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """For each full mode (column of phi_full) the index of the best reduced mode and its MAC."""
-    A = (sp.csr_matrix(M) @ phi_full).T @ V          # phi^T M V, modes x q
-    P = A @ psi                                       # phi^T M V psi
-    nf = np.einsum("ij,ij->j", phi_full, sp.csr_matrix(M) @ phi_full)
-    G = V.T @ (sp.csr_matrix(M) @ V)
-    nr = np.einsum("ij,ij->j", psi, G @ psi)
+def match_modes(phi_full: np.ndarray, M, V: np.ndarray, psi: np.ndarray, Mr=None) -> tuple[np.ndarray, np.ndarray]:
+    """For each full mode (column of phi_full) the index of the best reduced mode and its MAC.
+
+    ``Mr`` is the projected mass V^T M V when known (the reduced model's M): computing it again
+    would cost n q^2 flops and a second n x q array (7.6 GB for the 637k-DOF drive).
+    """
+    MP = sp.csr_matrix(M) @ phi_full
+    P = (MP.T @ V) @ psi                              # phi^T M V psi, modes x q
+    nf = np.einsum("ij,ij->j", phi_full, MP)
+    if Mr is None:
+        Mr = V.T @ (sp.csr_matrix(M) @ V)
+    Mr = Mr.toarray() if sp.issparse(Mr) else np.asarray(Mr)
+    nr = np.einsum("ij,ij->j", psi, Mr @ psi)
     mac = P**2 / (nf[:, None] * nr[None, :])
     best = np.argmax(mac, axis=1)
     return best, mac[np.arange(len(best)), best]

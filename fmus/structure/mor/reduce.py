@@ -9,8 +9,10 @@ full-rank V). Because K^-1 B lies in the span of V, the reduced static response 
 equals the full one to round-off.
 
 Reduced size from a frequency target. The basis grows one block at a time; each time it has grown
-by CHECK_GROWTH (8 %, at least one block) the port response of the current reduced model is estimated on a grid up to ``f_target_hz`` (modal
-superposition of the reduced model's modes with their modal damping), and growth stops when two
+by CHECK_GROWTH (8 %, at least one block) the port response of the current reduced model is
+computed on a grid up to ``f_target_hz`` (exactly, with its full damping matrix:
+:mod:`.modal_response`; the modal-damping approximation used before was wrong by more than the
+reduction's error and kept the basis growing long after it had converged), and growth stops when two
 successive estimates differ by less than ``tol`` relative to each port pair's peak on the grid
 and by less than ``rtol`` pointwise (relative to |H|, floored at 1e-3 of the pair's peak, the
 metric the acceptance checks of :mod:`.verify` use), twice in a row: the classical stopping rule of Krylov reduction (the difference of successive
@@ -21,7 +23,6 @@ from __future__ import annotations
 import time
 
 import numpy as np
-import scipy.linalg as sla
 import scipy.sparse as sp
 from tqdm import tqdm
 
@@ -29,6 +30,8 @@ from ..reduced_model import ReducedModel
 from .checks import StructureModelError, check_full_model
 from .frf import coupled_pairs, frf_pair_errors
 from .krylov import BlockKrylov
+from .memory import default_limit_bytes, resident_bytes
+from .modal_response import modal_response
 
 #: the response estimate is compared each time the basis has grown by this fraction (at least a block)
 CHECK_GROWTH = 0.08
@@ -85,30 +88,33 @@ def nonproportional_damping_patterns(full) -> np.ndarray:
     return Dk[:, cols].toarray()
 
 
-def _estimate_frf(Kr, Cr, Br, Cqr, w):
-    """Modal-superposition estimate of the reduced port response on the grid w (rad/s)."""
-    lam, psi = sla.eigh(Kr, np.eye(Kr.shape[0]) if Kr.shape[0] else Kr)
-    cm = np.einsum("ij,ij->j", psi, Cr @ psi)
-    left, right = Cqr @ psi, psi.T @ Br                          # (o, k), (k, i)
-    den = lam[None, :] - w[:, None] ** 2 + 1j * w[:, None] * cm[None, :]
-    return np.einsum("ok,fk,ki->foi", left, 1.0 / den, right)
-
-
-def _change(H, H_prev, low) -> tuple[float, float]:
-    """Largest change of the coupled port pairs on the grid: (relative to each pair's peak,
-    pointwise relative floored at POINTWISE_FLOOR of the pair's peak, as mor.verify measures, on
-    the grid points ``low``)."""
+def _change(H, H_prev, low) -> dict:
+    """Largest change of the coupled port pairs on the grid: ``change`` relative to each pair's
+    peak (over the whole grid) and ``pointwise`` relative, floored at POINTWISE_FLOOR of the
+    pair's peak, as mor.verify measures (on the grid points ``low``); each with where it is
+    (grid index, output index, input index)."""
     use = coupled_pairs(H)
     if not np.any(use):
-        return 0.0, 0.0
+        return dict(change=0.0, pointwise=0.0, change_at=None, pointwise_at=None)
     peak = np.abs(H).max(axis=0)
-    peak_rel = float((np.abs(H - H_prev).max(axis=0)[use] / peak[use]).max())
-    return peak_rel, float(frf_pair_errors(H[low], H_prev[low], POINTWISE_FLOOR).max())
+    rel = np.where(use[None], np.abs(H - H_prev) / np.where(peak > 0, peak, 1.0)[None], 0.0)
+    point = frf_pair_errors(H[low], H_prev[low], POINTWISE_FLOOR)
+    at = lambda A: tuple(int(i) for i in np.unravel_index(int(np.argmax(A)), A.shape))  # noqa: E731
+    return dict(change=float(rel.max()), pointwise=float(point.max()), change_at=at(rel), pointwise_at=at(point))
+
+
+def _where(at, w, full):
+    """'output / input at f Hz' of a (grid index, output, input) triple."""
+    if at is None:
+        return None
+    k, o, i = at
+    return f"{full.outputs[o]} / {full.inputs[i]} at {w[k] / (2 * np.pi):.4g} Hz"
 
 
 def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: float = 1e-3, rtol: float = 5e-2,
                  include_outputs: bool = True, include_damping: bool = True, extra_vectors: np.ndarray | None = None,
-                 max_size: int = 3000, progress: bool = False, source: str = "full model") -> ReducedModel:
+                 max_size: int = 3000, progress: bool = False, source: str = "full model",
+                 memory_limit_bytes: float | None = None) -> ReducedModel:
     """Reduce ``full`` (a FullModel) by one-sided block second-order Krylov projection.
 
     f_target_hz  the port response is kept up to this frequency (Hz), which fixes the size
@@ -122,6 +128,12 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
     include_damping  also start from K^-1 C_np, the non-proportional damping's load patterns
                  (:func:`nonproportional_damping_patterns`)
     extra_vectors    further n x p directions to keep in the basis (e.g. full mode shapes)
+    max_size     the largest basis; it is cut further to what fits in memory_limit_bytes
+    memory_limit_bytes  what this process may hold in all (default: its resident memory plus 90 %
+                 of the memory available); ReductionMemoryError (a StructureModelError) before
+                 the factorization when not even K's factor and a basis of a few blocks fit
+                 (:mod:`.memory`). A basis cut by memory that does not converge is reported in
+                 ``info`` (``stopped_by`` = "memory"), as one that reaches max_size ("max_size").
     """
     t0 = time.perf_counter()
     if not f_target_hz > 0 or not np.isfinite(f_target_hz):
@@ -144,7 +156,9 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
     start = start[:, np.any(start != 0.0, axis=0)]
 
     K, M, C = sp.csr_matrix(full.K), sp.csr_matrix(full.M), sp.csr_matrix(full.C)
-    krylov = BlockKrylov(K, M, start, expansion_hz, source=source, model=full, capacity=max_size)
+    rayleigh = rayleigh_coefficients_of(full)
+    limit = default_limit_bytes() if memory_limit_bytes is None else float(memory_limit_bytes)
+    krylov = BlockKrylov(K, M, start, expansion_hz, source=source, model=full, capacity=max_size, memory_limit=limit)
     # the static response must be in the basis: the first block of s = 0 (K^-1 [B ...]) always
     w = 2 * np.pi * np.concatenate([np.geomspace(f_target_hz * 1e-3, f_target_hz, 200)])
     low = w <= 2 * np.pi * POINTWISE_BAND * f_target_hz  # where the pointwise rule applies
@@ -154,7 +168,7 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
     Cvr = np.zeros((full.Cv.shape[0], 0))
     history, H_prev, calm, converged, next_check = [], None, 0, False, 0
     bar = tqdm(desc="Krylov reduction", unit="DOF", disable=not progress, total=None)
-    while krylov.size < max_size:
+    while krylov.size < krylov.capacity:
         Q = krylov.extend()
         if Q.shape[1] == 0:
             break
@@ -178,10 +192,12 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
         if krylov.size < next_check:
             continue
         next_check = int(np.ceil(krylov.size * (1.0 + CHECK_GROWTH)))
-        H = _estimate_frf(Kr, Cr, Br, Cqr, w)
+        H = modal_response(Kr, Cr, Mr, Br, Cqr, Cvr, w, rayleigh=rayleigh)
         if H_prev is not None:
-            change, pointwise = _change(H, H_prev, low)
-            history.append((krylov.size, change, pointwise))
+            ch = _change(H, H_prev, low)
+            change, pointwise = ch["change"], ch["pointwise"]
+            history.append(dict(size=int(krylov.size), change=change, pointwise=pointwise,
+                                **{f"{k}_where": _where(ch[f"{k}_at"], w, full) for k in ("change", "pointwise")}))
             bar.set_postfix(change=f"{change:.1e}", pointwise=f"{pointwise:.1e}")
             calm = calm + 1 if (change < tol and pointwise < rtol) else 0
             if calm >= 2:
@@ -203,9 +219,14 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
     info = dict(
         full_dof=int(full.n), reduced_dof=int(krylov.size), f_target_hz=float(f_target_hz),
         expansion_hz=list(expansion_hz), tol=float(tol), converged=bool(converged),
-        rtol=float(rtol), last_change=float(history[-1][1]) if history else None,
-        last_pointwise_change=float(history[-1][2]) if history else None,
+        rtol=float(rtol), last_change=history[-1]["change"] if history else None,
+        last_pointwise_change=history[-1]["pointwise"] if history else None, size_history=history,
         deflated=int(krylov.deflated), damping_patterns=int(damping_patterns.shape[1]),
+        stopped_by="size rule" if converged else ("memory" if krylov.size >= krylov.capacity < max_size else
+                                                  "max_size" if krylov.size >= max_size else "subspace exhausted"),
+        max_size=int(max_size), basis_capacity=int(krylov.capacity), memory_limit_bytes=limit,
+        factor_entries=int(krylov.factor_entries), resident_after_factor_bytes=int(krylov.resident_after_factor),
+        resident_end_bytes=int(resident_bytes()),
         reduction_time_s=elapsed, damping=DAMPING_NOTE,
         method="one-sided block second-order Krylov (Salimbahrami & Lohmann 2006), M-orthonormal CGS2",
     )

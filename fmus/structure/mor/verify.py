@@ -137,7 +137,7 @@ def verify_reduction(full, red, freqs_hz, bands_hz=(20e3, 100e3), n_modes: int =
                max_abs_rel_error=float(np.abs(rel).max()))
     basis = getattr(red, "basis", None)
     if basis is not None:
-        _, mac = match_modes(phi, full.M, basis, psi)
+        _, mac = match_modes(phi, full.M, basis, psi, Mr=red.M)
         eig["mac"] = mac.tolist()
     report["eigen"] = eig
     report["static_error"] = static_error(full, red, solve_K=lambda X: solve_columns(lu, X))
