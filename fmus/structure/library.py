@@ -38,8 +38,14 @@ def cache_dir() -> Path:
     return Path(os.environ.get("HDDSHOCK_CACHE") or Path.home() / ".cache" / "hddshock")
 
 
+#: folders and files of fmus/structure whose source is part of the cache key
+MODEL_SOURCES = ("fe", "mor", "importers", "library.py", "reduced_model.py")
+
+
 def code_version() -> str:
-    """Hash of the package version and of every source file of fmus/structure (what shapes the model)."""
+    """Hash of the package version and of the sources that shape a reduced model: the FE drive,
+    the MOR, the importers, this module and the model format (not the FMU's integrator or slave,
+    so a change there does not re-reduce the drive)."""
     global _CODE_VERSION
     if _CODE_VERSION is None:
         from importlib.metadata import PackageNotFoundError, version
@@ -49,7 +55,7 @@ def code_version() -> str:
             v = "unknown"
         h = hashlib.sha256(v.encode())
         root = Path(__file__).resolve().parent
-        for path in sorted(root.rglob("*.py")):
+        for path in sorted(p for p in root.rglob("*.py") if p.parent.name in MODEL_SOURCES or p.name in MODEL_SOURCES):
             h.update(str(path.relative_to(root)).encode())
             h.update(path.read_bytes())
         _CODE_VERSION = h.hexdigest()[:16]
