@@ -6,12 +6,14 @@ made on one and the same discretization, so the grid does not enter the toleranc
 from __future__ import annotations
 
 import math
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
+from fmus.airbearing.reynolds import dynamic as dynamic_module
 from fmus.airbearing.reynolds.dynamic import (FilmBearing, TransientBearing, TransientSettings, continuous_flow_factor,
                                               static_equilibrium)
 from fmus.airbearing.reynolds.flow_factor import get_flow_factor
@@ -285,3 +287,122 @@ def test_a_head_slap_corner_landing_at_metres_per_second_never_fails(flying):
     assert clearance[-1] < -0.7e-6 and np.all(np.diff(clearance) < 0)
     assert air[0] > 0 and air[1] > air[0]
     assert contact[-1] > contact[-2] > 0.0
+
+
+def _head_slap_start(tb):
+    """A state two 0.1 us steps into the head-slap approach (4.5 m/s, 1.5 um above the disk) and the next input."""
+    tilt = np.array([0.0, -32e-3, 3e-3])
+    lowest = float(tb.bearing.cells.nodes.spacing(Attitude.from_array(tilt)).min())
+    at = lambda k: Attitude(1.5e-6 - 4.5 * 0.1e-6 * k - lowest, tilt[1], tilt[2])
+    state = tb.start(at(0), tb.bearing.solve(at(0)).P)
+    for k in (1, 2):
+        state = tb.advance(state, at(k), 0.1e-6)
+    return state, at(3).as_array()
+
+
+def test_coupling_passes_from_one_state_share_the_factorization_and_repeat_bit_identically(flying, monkeypatch):
+    """A coupling master restores the start-of-step state for every pass. Reference: the step is a function of
+    (state, input) alone, so (1) a pass repeated after passes with other inputs, and the same pass in a fresh
+    TransientBearing (empty factorization cache), give bit-identical pressures; (2) with the anchored refresh point
+    the Jacobians of a step that moves the slider by most of its clearance (three sub-steps, each refreshed) are
+    factorized in the first pass only, for the passes of a converging iteration (inputs within 2 % of the step's
+    motion, inside the refresh threshold of 0.2 times the clearance); a pass 10 % off takes Newton-Krylov steps
+    preconditioned by them (without Krylov it refactorizes), one 20 % off (beyond 3 refresh distances in its last
+    sub-step) refactorizes there."""
+    tb0, _ = flying
+    tb = TransientBearing(tb0.bearing, tb0.hdi)
+    state, a_end = _head_slap_start(tb)
+    motion = a_end - state.attitude
+    splu_calls = []
+    real = dynamic_module.spla
+
+    def counting_splu(*args, **kwargs):
+        splu_calls.append(1)
+        return real.splu(*args, **kwargs)
+
+    monkeypatch.setattr(dynamic_module, "spla", SimpleNamespace(splu=counting_splu, gmres=real.gmres,
+                                                                LinearOperator=real.LinearOperator))
+    first = tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
+    assert first.counters["refresh_anchored"] > state.counters.get("refresh_anchored", 0)
+    calls_first = len(splu_calls)
+    assert first.counters["last_substeps"] == 3 and calls_first >= 3
+    others = [tb.advance(state, Attitude.from_array(a_end + f * motion), 0.1e-6) for f in (0.02, -0.005, 0.001)]
+    assert len(splu_calls) == calls_first            # the other passes reuse the first pass's factorizations
+    off = tb.advance(state, Attitude.from_array(a_end + 0.1 * motion), 0.1e-6)
+    assert len(splu_calls) == calls_first
+    assert off.counters["newton_krylov_steps"] > first.counters.get("newton_krylov_steps", 0)
+    tb.advance(state, Attitude.from_array(a_end + 0.2 * motion), 0.1e-6)
+    assert len(splu_calls) > calls_first
+    no_krylov = TransientBearing(tb0.bearing, tb0.hdi, TransientSettings(krylov_iterations=0))
+    no_krylov.advance(state, Attitude.from_array(a_end), 0.1e-6)
+    calls_first = len(splu_calls)
+    no_krylov.advance(state, Attitude.from_array(a_end + 0.1 * motion), 0.1e-6)
+    assert len(splu_calls) > calls_first
+    calls_first = len(splu_calls)
+    again = tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
+    fresh = TransientBearing(tb0.bearing, tb0.hdi).advance(state, Attitude.from_array(a_end), 0.1e-6)
+    assert len(splu_calls) > calls_first            # the fresh instance rebuilt them
+    for repeat in (again, fresh):
+        assert np.array_equal(repeat.P, first.P) and np.array_equal(repeat.PH, first.PH)
+        assert repeat.counters == first.counters
+    assert not np.array_equal(others[0].P, first.P)
+
+
+def test_iterate_refresh_point_and_step_ratio_settings(flying):
+    """The session-2 solver stays available (refresh_point = "iterate", max_step_ratio = inf, no Krylov) and agrees
+    with the default to the chord tolerance; a sub-step 10x the last one is taken with backward Euler by default
+    (variable-step BDF2 is zero-stable only below the ratio 1 + sqrt 2, Grigorieff 1983); bad settings name
+    themselves."""
+    tb0, eq = flying
+    runs = {}
+    for name, settings in (("default", TransientSettings()),
+                           ("session2", TransientSettings(refresh_point="iterate", refresh_clearance=0.0,
+                                                          max_step_ratio=math.inf, krylov_iterations=0))):
+        tb = TransientBearing(tb0.bearing, tb0.hdi, settings)
+        state, a_end = _head_slap_start(tb)
+        runs[name] = tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
+        motion = a_end - state.attitude   # 10 % off: Newton-Krylov steps by default (test above)
+        runs[name + " far"] = tb.advance(state, Attitude.from_array(a_end + 0.1 * motion), 0.1e-6)
+        short = tb.advance(tb.start(eq.attitude, eq.P), eq.attitude, 0.1e-6)
+        long = tb.advance(short, eq.attitude, 1e-6)
+        assert long.counters["last_substeps"] == 1
+        assert long.counters.get("ratio_euler_steps", 0) == (1 if name == "default" else 0)
+    assert runs["default far"].counters["newton_krylov_steps"] > 0
+    for which in ("", " far"):
+        scale = max(1.0, float(runs["default" + which].P.max()))
+        difference = np.max(np.abs(runs["default" + which].P - runs["session2" + which].P))
+        assert difference < 10 * TransientSettings().tolerance * scale
+    for kwargs, named in (({"refresh_point": "fast"}, "solver.refresh_point"),
+                          ({"refresh_clearance": -1e-9}, "solver.refresh_clearance"),
+                          ({"refresh_clearance": math.nan}, "solver.refresh_clearance"),
+                          ({"max_step_ratio": 0.5}, "solver.max_step_ratio"),
+                          ({"max_step_ratio": math.nan}, "solver.max_step_ratio"),
+                          ({"krylov_iterations": -1}, "solver.krylov_iterations"),
+                          ({"krylov_tolerance": 1.0}, "solver.krylov_tolerance")):
+        with pytest.raises(ValueError, match=named.replace(".", r"\.")):
+            TransientSettings(**kwargs)
+
+
+def test_preconditioned_gmres_solves_a_sparse_system_with_a_nearby_factorization():
+    """Reference: scipy's direct sparse solve. A nonsymmetric sparse system (a 2-D convection-diffusion stencil)
+    preconditioned by the LU of the same operator with 20 % weaker convection: GMRES reaches the requested relative
+    residual 1e-10 (the true residual) and agrees with spsolve; with too few iterations allowed it reports failure."""
+    import scipy.sparse as sp
+    import scipy.sparse.linalg as spla
+
+    from fmus.airbearing.reynolds.dynamic import preconditioned_gmres
+
+    n = 30
+    eye = sp.identity(n)
+    lap = sp.diags([-1.0, 2.0, -1.0], [-1, 0, 1], shape=(n, n))
+    conv = sp.diags([-1.0, 1.0], [-1, 0], shape=(n, n))
+    operator = lambda c: (sp.kron(eye, lap) + sp.kron(lap, eye) + c * sp.kron(eye, conv) + 0.1 * sp.identity(n * n))
+    A = operator(2.0).tocsc()
+    lu = spla.splu(operator(1.6).tocsc())
+    rng = np.random.default_rng(4)
+    b = rng.standard_normal(n * n)
+    x, its = preconditioned_gmres(A.dot, lu.solve, b, 1e-10, 40)
+    assert x is not None and its < 40
+    assert np.linalg.norm(A @ x - b) <= (1e-10 + 1e-14) * np.linalg.norm(b)   # the true residual, up to rounding
+    assert np.allclose(x, spla.spsolve(A, b), rtol=0, atol=1e-8 * np.max(np.abs(x)))
+    assert preconditioned_gmres(A.dot, lu.solve, b, 1e-10, 2)[0] is None

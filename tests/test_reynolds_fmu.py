@@ -107,6 +107,30 @@ def test_rollback_repeats_steps_bit_identically(reynolds_fmu):
         assert not np.array_equal(runs[0][0], runs[0][2])
 
 
+def test_coupling_passes_with_other_inputs_do_not_change_a_repeated_pass(reynolds_fmu):
+    """As a strong-coupling master does: save the state, make passes with different inputs (each restoring it), then
+    repeat the first input: every Real output is bit-identical to the first pass's (the step is a function of the
+    state and the input, whatever the factorization cache holds)."""
+    with Fmu(reynolds_fmu, "b") as fmu:
+        static = _start(fmu, SMALL)
+        outputs = [v.name for v in fmu.description.modelVariables if v.causality == "output" and v.type == "Real"]
+        refs = fmu.refs(outputs)
+        h_ref = fmu.refs(["slider.flying_height"])
+        for k in range(3):   # falling 3 nm per step: the kept Jacobian is refreshed in every step
+            fmu.set_reals(h_ref, [static["static.flying_height"] - 3e-9 * (k + 1)])
+            fmu.do_step(k * 1e-6, 1e-6)
+        state = fmu.get_state()
+        passes = []
+        for dh in (0.0, 0.3e-9, -0.05e-9, 0.01e-9, 0.0):
+            fmu.set_state(state)
+            fmu.set_reals(h_ref, [static["static.flying_height"] - 12e-9 + dh])
+            fmu.do_step(3e-6, 1e-6)
+            passes.append(fmu.get_reals(refs, outputs))
+        fmu.free_state(state)
+        assert np.array_equal(passes[0], passes[-1])
+        assert not np.array_equal(passes[0], passes[1])
+
+
 def test_serialized_state_restores_in_a_second_instance(reynolds_fmu):
     """fmi2SerializeFMUstate / DeSerialize into another instance: the next step is bit-identical."""
     with Fmu(reynolds_fmu, "a") as a, Fmu(reynolds_fmu, "b") as b:
@@ -140,6 +164,10 @@ def test_nan_input_is_an_fmi_error_naming_the_variable(reynolds_fmu):
     ({"grid.nx": 5}, r"grid\.nx"),
     ({"static.preload": 0.0}, r"static\.preload"),
     ({"solver.max_substep": 0.0}, r"solver\.max_substep"),
+    ({"solver.refresh_point": "fast"}, r"solver\.refresh_point"),
+    ({"solver.refresh_clearance": -1e-9}, r"solver\.refresh_clearance"),
+    ({"solver.max_step_ratio": 0.5}, r"solver\.max_step_ratio"),
+    ({"solver.krylov_iterations": -1}, r"solver\.krylov_iterations"),
 ])
 def test_bad_parameters_give_an_fmi_error_naming_them(reynolds_fmu, parameters, named):
     with Fmu(reynolds_fmu, "b") as fmu:

@@ -96,6 +96,20 @@ _PARAMETERS = film_parameter_vars(FMU_GRID) + (
         "Spacing change per sub-step, as a fraction of the minimum clearance",
         _TS.motion_fraction),
     Var("solver.max_substeps", "parameter", None, "Most sub-steps per communication step", _TS.max_substeps, "Integer"),
+    Var("solver.refresh_point", "parameter", None,
+        "Where a moved attitude or a new sub-step length refactorizes: anchored (at a point of the step's start "
+        "state, shared by the coupling passes of a step) or iterate", _TS.refresh_point, "String"),
+    Var("solver.refresh_clearance", "parameter", "m",
+        "Least clearance of the refactorization test (attitude moved by 0.2 times the clearance)",
+        _TS.refresh_clearance),
+    Var("solver.max_step_ratio", "parameter", "1",
+        "Largest sub-step ratio taken with BDF2 (backward Euler above; variable-step BDF2 is zero-stable below "
+        "1 + sqrt 2)", _TS.max_step_ratio),
+    Var("solver.krylov_iterations", "parameter", None,
+        "Most GMRES iterations of a Newton step preconditioned with the kept factorization (0: refactorize instead)",
+        _TS.krylov_iterations, "Integer"),
+    Var("solver.krylov_tolerance", "parameter", "1", "Relative residual of the GMRES solve of a Newton step",
+        _TS.krylov_tolerance),
     Var("linearization.interval", "parameter", "s", "Simulated time between recomputations of K and C when read", 1e-4),
     Var("static.use_cache", "parameter", None, "Read and write the static solution cache ($HDDSHOCK_CACHE)", True,
         "Boolean"),
@@ -113,8 +127,11 @@ _OUTPUTS = (
     Var("bearing.trailing_edge_flying_height", "output", "m", "Spacing at the trailing-edge centre of the ABS"),
     Var("bearing.peak_pressure", "output", "Pa", "Highest absolute air pressure on the ABS"),
     Var("bearing.substeps", "output", "1", "Internal time steps of the last communication step"),
-    Var("bearing.chord_iterations", "output", "1", "Chord iterations since the start along the accepted steps"),
-    Var("bearing.factorizations", "output", "1", "Jacobian factorizations since the start along the accepted steps"),
+    Var("bearing.chord_iterations", "output", "1",
+        "Pressure iterations (chord and Newton) since the start along the accepted steps"),
+    Var("bearing.factorizations", "output", "1",
+        "Jacobian refresh points since the start along the accepted steps (a cached factorization reused by "
+        "another coupling pass counts again)"),
 )
 
 _MATRIX_NAMES = tuple(f"bearing.{s}_{i}{j}" for s in "KC" for i in (1, 2, 3) for j in (1, 2, 3))
@@ -208,7 +225,12 @@ class ReynoldsBearingSlave(ContractSlave):
         contact, intermolecular = film_hdi(v)
         settings = TransientSettings(tolerance=v["solver.tolerance"], max_substep=v["solver.max_substep"],
                                      motion_fraction=v["solver.motion_fraction"],
-                                     max_substeps=int(v["solver.max_substeps"]))
+                                     max_substeps=int(v["solver.max_substeps"]),
+                                     refresh_point=v["solver.refresh_point"],
+                                     refresh_clearance=v["solver.refresh_clearance"],
+                                     max_step_ratio=v["solver.max_step_ratio"],
+                                     krylov_iterations=int(v["solver.krylov_iterations"]),
+                                     krylov_tolerance=v["solver.krylov_tolerance"])
         if not (math.isfinite(v["linearization.interval"]) and v["linearization.interval"] >= 0):
             raise ValueError(f"linearization.interval = {v['linearization.interval']!r} s must be >= 0")
         try:

@@ -37,29 +37,54 @@ the quadratic extrapolation of P through the last three sub-steps, corrected by 
 a_x the same extrapolation of the attitude and S = dP/da the step sensitivity at the kept
 factorization (three extra solves per factorization), and stops when the last correction, or
 the error it leaves (observed contraction rate times the correction), is below
-tol max(1, max P). Refresh rule: the Jacobian is re-assembled and re-factorized at the current
-iterate when
+tol max(1, max P). Refresh rule:
 
-1. before the first iteration, the attitude has moved since the factorization by more than
-   ``refresh_motion`` times the current minimum clearance at some corner of the slider, or the
-   time coefficient alpha changed by more than 30 %;
-2. an iteration contracts by less than ``refresh_rate`` (|dP_k| > refresh_rate |dP_(k-1)|),
+1. before the first iteration, when the attitude has moved since the factorization by more than
+   ``refresh_motion`` times the current minimum clearance at some corner of the slider (not below
+   ``refresh_clearance``), or the time coefficient alpha changed by more than 30 %, the kept
+   factorization becomes that of the sub-step's *anchored point* (below); if the attitude is
+   more than the same distance from that point too, the iteration starts with Newton-Krylov steps
+   (up to KRYLOV_REACH = 3 times that distance; farther, the Jacobian is factorized at the
+   start-of-sub-step pressure and the end-of-sub-step attitude);
+2. when an iteration contracts by less than ``refresh_rate`` (|dP_k| > refresh_rate |dP_(k-1)|),
    ``max_chord`` iterations have not converged, a node's correction had to be bounded to keep the
    pressure positive (node-wise, P never drops below a tenth of its value in one iteration), or a
-   chord correction did not reduce |R| (it is then discarded);
+   chord correction did not reduce |R| (it is then discarded), the iteration goes on with
+   Newton-Krylov steps until it converges.
 
-so far from the kept point the iteration becomes Newton's method, globalized by backtracking on
-|R| (halving the correction until |R| decreases). BDF2 is not positivity preserving: when its
-discrete solution would need a non-positive pressure (a corner landing at metres per second, a
-film opening fast), the bounded iteration stalls; the sub-step is then taken with backward Euler
+A **Newton-Krylov step** assembles the Jacobian J at the iterate and solves J dP = -R by GMRES,
+right-preconditioned with the kept LU, to ``krylov_tolerance`` (inexact Newton); only when GMRES
+needs more than ``krylov_iterations`` iterations (the kept LU too far off to precondition) is J
+factorized at the iterate, and the sub-step goes on without Krylov. Newton steps are globalized
+by backtracking on |R| (halving the correction until |R| decreases). ``krylov_iterations = 0``
+refactorizes at the iterate instead, as ``refresh_point = "iterate"`` does in rule 1 (with
+``refresh_clearance = 0`` and ``max_step_ratio = inf``: the session-2 solver).
+
+Refresh point. A coupling master restores the start-of-step state s0 before every pass of a step
+and changes the input between passes, so a Jacobian built at an iterate is never reused by the
+next pass. The anchored point of the sub-step ending tau after s0 is a function of s0, tau and
+alpha only: the pressure of s0 and its attitude extrapolated at its last rate,
+a0 + tau (a0 - a_old) / dt_last. Its factorization is cached under a digest of the point, so all
+passes of a step share it (the cache holds ``cached_factorizations`` plus ``max_substeps``
+entries). Near contact the clearance in rule 1 is floored at ``refresh_clearance`` (5 nm): the
+kept Jacobian stays good while the corner moves 1 nm (measured: the chord iterations per step do
+not grow), where the 0.3 nm film floor refactorized at every sub-step of every pass.
+
+Step ratio. Variable-step BDF2 is zero-stable only for step ratios r < 1 + sqrt(2) (Grigorieff
+1983, Numer. Math. 42, 359); a sub-step longer than ``max_step_ratio`` times the last one (the
+first full step after a master halved its steps) is taken with backward Euler, counted in
+``ratio_euler_steps``. BDF2 is not positivity preserving either: when its discrete solution
+would need a non-positive pressure (a corner landing at metres per second, a film opening
+fast), the bounded iteration stalls; the sub-step is then taken with backward Euler
 (alpha = 1/dtau, history = (PH)^n / dtau; its upwinded matrix keeps P > 0), counted in
 ``euler_steps``. A sub-step that converges with neither scheme in ``max_iterations`` iterations
-is split in two (at most ``max_bisections`` levels) before a TransientConvergenceError. Because
-the refresh point (P, attitude, alpha) is part of the state and factorizations are rebuilt from
-it when not cached (the cache key is unique to the instance, so a state deserialized elsewhere
-rebuilds its own),
-the result of a step is a deterministic function of (state, input): restoring a saved state
-repeats a step bit-identically.
+is split in two (at most ``max_bisections`` levels) before a TransientConvergenceError.
+
+Determinism: the refresh point (P, attitude, alpha) is part of the state, the anchored point is
+a function of the state, GMRES is deterministic, and factorizations are rebuilt from their point
+when not cached (an iterate point's key is unique to the instance, so a state deserialized
+elsewhere rebuilds its own), so the result of a step is a deterministic function of
+(state, input): restoring a saved state repeats a step bit-identically.
 
 Contact: the Reynolds film spacing is floored at ``min_film`` (a fraction of a nanometre, below
 the roughness scale where the smooth-film equation ends); where the slider reaches or penetrates
@@ -75,6 +100,7 @@ the static stiffness and damping exactly.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import time
 import uuid
@@ -188,6 +214,12 @@ class FilmBearing(AirBearing):
         return face, cell
 
 
+#: where refresh rule 1 builds the new Jacobian (module docstring, "Refresh point")
+REFRESH_POINTS = ("anchored", "iterate")
+#: rule 1 preconditions Newton-Krylov with the anchored LU up to this multiple of the refresh distance
+KRYLOV_REACH = 3.0
+
+
 @dataclass(frozen=True)
 class TransientSettings:
     """Time stepping and nonlinear-solve controls (module docstring)."""
@@ -202,6 +234,11 @@ class TransientSettings:
     max_iterations: int = 40
     max_bisections: int = 4
     cached_factorizations: int = 4
+    refresh_point: str = "anchored"  # rule 1 refactorizes at the "anchored" point (of the step's start) or "iterate"
+    refresh_clearance: float = 5e-9  # m: rule 1's motion test uses max(clearance, refresh_clearance, min_film)
+    max_step_ratio: float = 1 + math.sqrt(2)   # BDF2 up to this sub-step ratio (zero-stability); backward Euler above
+    krylov_iterations: int = 10      # Newton steps by GMRES preconditioned with the kept LU, at most this many
+    krylov_tolerance: float = 1e-3   # GMRES: relative residual of the Newton equation (inexact Newton)
 
     def __post_init__(self):
         checks = (("solver.tolerance", self.tolerance, 0.0, 1e-3),
@@ -212,6 +249,16 @@ class TransientSettings:
                 raise ValueError(f"{name} = {value!r} must be in ({lo:g}, {hi:g}]")
         if self.max_substeps < 1:
             raise ValueError(f"solver.max_substeps = {self.max_substeps!r} must be at least 1")
+        if not (math.isfinite(self.refresh_clearance) and self.refresh_clearance >= 0):
+            raise ValueError(f"solver.refresh_clearance = {self.refresh_clearance!r} m must be >= 0")
+        if not self.max_step_ratio >= 1:   # also refuses NaN; inf: BDF2 at any ratio
+            raise ValueError(f"solver.max_step_ratio = {self.max_step_ratio!r} must be at least 1")
+        if self.krylov_iterations < 0:
+            raise ValueError(f"solver.krylov_iterations = {self.krylov_iterations!r} must be >= 0 (0: no Krylov)")
+        if not (0 < self.krylov_tolerance < 1):
+            raise ValueError(f"solver.krylov_tolerance = {self.krylov_tolerance!r} must be in (0, 1)")
+        if self.refresh_point not in REFRESH_POINTS:
+            raise ValueError(f"solver.refresh_point = {self.refresh_point!r}: choose {' or '.join(REFRESH_POINTS)}")
 
 
 def _extrapolation_weights(h: float, h1: float, h2: float) -> tuple[float, float, float]:
@@ -240,6 +287,27 @@ def _copy_arrays(obj, memo):
             value = value.__deepcopy__(memo)
         out[name] = value
     return type(obj)(**out)
+
+
+def preconditioned_gmres(matvec, precondition, b: np.ndarray, rtol: float, max_iter: int):
+    """(x, iterations) with |b - A x| <= rtol |b| by right-preconditioned GMRES from x = 0, x None if not reached.
+
+    scipy's GMRES (one cycle of at most ``max_iter`` Arnoldi iterations, no restart) on A M y = b, then
+    x = M y: ``matvec`` applies A, ``precondition`` applies M ~ A^-1 (here the triangular solves of a
+    kept LU of a nearby Jacobian). Preconditioning on the right keeps GMRES minimizing the true
+    residual b - A x, so the tolerance does not depend on M (scipy's own ``M`` argument
+    preconditions on the left, where it judges a preconditioned residual).
+    """
+    n = b.size
+    AM = spla.LinearOperator((n, n), matvec=lambda v: matvec(precondition(v)), dtype=float)
+    iterations = [0]
+
+    def count(_):
+        iterations[0] += 1
+
+    y, info = spla.gmres(AM, b, rtol=rtol, atol=0.0, restart=max_iter, maxiter=1, callback=count,
+                         callback_type="pr_norm")
+    return (precondition(y) if info == 0 else None), iterations[0]
 
 
 @dataclass(frozen=True)
@@ -306,6 +374,10 @@ class TransientBearing:
         self._token = uuid.uuid4().hex      # a state restored from another instance never hits this cache by mistake
         self._next_key = 1
         self._corner_arms = bearing._corner_arms
+        # an anchored point per sub-step of a communication step, shared by its coupling passes, plus the
+        # iterate points those passes make
+        self._cache_size = settings.cached_factorizations + (settings.max_substeps
+                                                             if settings.refresh_point == "anchored" else 0)
 
     # ------------------------------------------------------------------ start
     def start(self, attitude: Attitude, P: np.ndarray, t0: float = 0.0) -> TransientState:
@@ -339,16 +411,17 @@ class TransientBearing:
         counters["last_substeps"] = n
         s = replace(state, counters=counters)
         for i in range(1, n + 1):
-            s = self._substep_or_bisect(s, a0 + (a1 - a0) * (i / n), h / n, 0)
+            s = self._substep_or_bisect(s, a0 + (a1 - a0) * (i / n), h / n, 0, (state, h * i / n))
         motion = self._corner_motion(a1 - a0)
         return replace(s, time=state.time + h, motion=motion, step_last=h)
 
-    def _substep_or_bisect(self, s: TransientState, a_end: np.ndarray, dt: float, depth: int) -> TransientState:
+    def _substep_or_bisect(self, s: TransientState, a_end: np.ndarray, dt: float, depth: int,
+                           anchor: tuple | None = None) -> TransientState:
         try:
-            return self._substep(s, a_end, dt)
+            return self._substep(s, a_end, dt, anchor=anchor)
         except TransientConvergenceError:
             try:   # BDF2 is not positivity preserving; backward Euler (an M-matrix step) is
-                s1 = self._substep(s, a_end, dt, order=1)
+                s1 = self._substep(s, a_end, dt, order=1, anchor=anchor)
                 return replace(s1, counters={**s1.counters, "euler_steps": s1.counters.get("euler_steps", 0) + 1})
             except TransientConvergenceError:
                 pass
@@ -359,11 +432,16 @@ class TransientBearing:
             s = self._substep_or_bisect(s, mid, dt / 2, depth + 1)
             return self._substep_or_bisect(s, a_end, dt / 2, depth + 1)
 
-    def _substep(self, s: TransientState, a_end: np.ndarray, dt: float, order: int = 2) -> TransientState:
+    def _substep(self, s: TransientState, a_end: np.ndarray, dt: float, order: int = 2,
+                 anchor: tuple | None = None) -> TransientState:
         b, cfg = self.bearing, self.settings
         att = Attitude.from_array(a_end)
         Hf, Hc, h_node = b.spacing_fields(att)
         dtau = self.omega * dt
+        counters = dict(s.counters)
+        if order == 2 and s.dt_last > 0 and dt > cfg.max_step_ratio * s.dt_last:
+            order = 1   # variable-step BDF2 is zero-stable only for ratios below 1 + sqrt(2)
+            counters["ratio_euler_steps"] = counters.get("ratio_euler_steps", 0) + 1
         if order == 2:
             r = dt / s.dt_last if s.dt_last > 0 else 1.0
             alpha = (1 + 2 * r) / ((1 + r) * dtau)
@@ -372,11 +450,25 @@ class TransientBearing:
             alpha, history = 1.0 / dtau, s.PH / dtau
         term = TimeTerm(b.sigma, alpha, history)
         mask = self._mask
-        counters = dict(s.counters)
         jac = s.jacobian
-        clearance = max(min(s.min_clearance, float(h_node.min())), b.min_film)
-        if jac is None or self._moved(jac, a_end, clearance) or abs(alpha / jac.alpha - 1) > 0.3:
-            jac = self._refactor(s.P, att, alpha, counters)
+        clearance = max(min(s.min_clearance, float(h_node.min())), b.min_film, cfg.refresh_clearance)
+        reason = None
+        if jac is None or self._moved(jac, a_end, clearance):
+            reason = "refresh_motion"
+        elif abs(alpha / jac.alpha - 1) > 0.3:
+            reason = "refresh_alpha"
+        krylov = cfg.krylov_iterations > 0
+        newton = False                   # the next correction is a Newton step at the iterate
+        if reason is not None:   # refresh rule 1
+            point = self._anchor(anchor, alpha) if anchor is not None else None
+            off = self._corner_motion(a_end - point.attitude) / (cfg.refresh_motion * clearance) if point else math.inf
+            if off <= 1 or (krylov and off <= KRYLOV_REACH):
+                newton = off > 1   # the anchored LU then preconditions Newton-Krylov steps
+                jac = point
+                counters["factorizations"] += 1
+                counters["refresh_anchored"] = counters.get("refresh_anchored", 0) + 1
+            else:
+                jac = self._refactor(s.P, att, alpha, counters, reason)
         lu, S = self._factors(jac)
         # predictor: extrapolation through the last three sub-steps plus the sensitivity response to the
         # part of the attitude increment that the same extrapolation of the attitude did not foresee
@@ -387,14 +479,26 @@ class TransientBearing:
         k = total = 0
         last = math.inf
         stalled_at = None
-        fresh = False                    # the kept Jacobian was built at the current iterate
+        fresh = newton                   # the correction is a Newton step (fresh LU, or Newton-Krylov)
         tol = cfg.tolerance * max(1.0, float(P.max()))
         R, _ = b.residual_jacobian(P, Hf, Hc, term, jacobian=False)
         rnorm = float(np.linalg.norm(R))
         while True:
             k += 1
             total += 1
-            dP = lu.solve(-R)
+            dP = None
+            if newton:   # Newton-Krylov: the Jacobian at P, GMRES preconditioned with the kept LU
+                _, J = b.residual_jacobian(P, Hf, Hc, term)
+                dP, its = preconditioned_gmres(J.dot, lu.solve, -R, cfg.krylov_tolerance, cfg.krylov_iterations)
+                counters["krylov_iterations"] = counters.get("krylov_iterations", 0) + its
+                counters["newton_krylov_steps"] = counters.get("newton_krylov_steps", 0) + 1
+                if dP is None:   # the kept LU is too far from P to precondition: a Newton step with a fresh one,
+                    jac = self._refactor(P, att, alpha, counters, "refresh_iteration")   # no more Krylov here
+                    lu, S = self._factors(jac)
+                    newton = krylov = False
+                    counters["krylov_failures"] = counters.get("krylov_failures", 0) + 1
+            if dP is None:
+                dP = lu.solve(-R)
             counters["chord_iterations"] += 1
             step = float(np.max(np.abs(dP))) if dP.size else 0.0
             if not math.isfinite(step):
@@ -422,8 +526,11 @@ class TransientBearing:
                     f"iterations ({counters['factorizations']} factorizations so far)")
             if not fresh and rnorm_t >= rnorm:
                 # a chord step that does not reduce the residual is discarded: a Newton step from P instead
-                jac = self._refactor(P, att, alpha, counters)
-                lu, S = self._factors(jac)
+                if krylov:
+                    newton = True
+                else:
+                    jac = self._refactor(P, att, alpha, counters, "refresh_iteration")
+                    lu, S = self._factors(jac)
                 fresh, last, k = True, math.inf, 0
                 continue
             if clipped and stalled_at is not None and step > 0.5 * stalled_at:
@@ -432,9 +539,14 @@ class TransientBearing:
                     f"(|dP| = {step:.3g} twice after fresh Jacobians)")
             stalled_at = step if clipped and fresh else None
             P, R, rnorm = trial, R_t, rnorm_t
-            if clipped or lam < 1.0 or step > cfg.refresh_rate * last or k >= cfg.max_chord:
-                jac = self._refactor(P, att, alpha, counters)   # refresh rule 2: a Newton step from here
-                lu, S = self._factors(jac)
+            if newton:   # Newton-Krylov goes on until convergence (the kept LU is known to be stale)
+                fresh, last = True, step
+            elif clipped or lam < 1.0 or step > cfg.refresh_rate * last or k >= cfg.max_chord:
+                if krylov:   # rule 2: a Newton step, by Krylov while the kept LU preconditions it
+                    newton = True
+                else:
+                    jac = self._refactor(P, att, alpha, counters, "refresh_iteration")
+                    lu, S = self._factors(jac)
                 fresh, last, k = True, math.inf, 0
             else:
                 fresh, last = False, step
@@ -454,10 +566,30 @@ class TransientBearing:
         return shift > self.settings.refresh_motion * clearance
 
     # ------------------------------------------------------------------ factorizations
-    def _refactor(self, P: np.ndarray, att: Attitude, alpha: float, counters: dict) -> JacobianPoint:
+    def _anchor(self, anchor: tuple, alpha: float) -> JacobianPoint | None:
+        """Rule 1's refresh point for a sub-step ending ``tau`` after the start state s0 of its communication step.
+
+        A function of (s0, tau, alpha) only, never of the step's input, so every coupling pass of one step
+        (each restoring s0) shares its factorization through the cache (the key is a digest of the point):
+        the pressure of s0 and its attitude extrapolated at its last rate, a0 + tau (a0 - a_old) / dt_last.
+        None when the iterate point is to be used (settings.refresh_point "iterate").
+        """
+        if self.settings.refresh_point != "anchored":
+            return None
+        s0, tau = anchor
+        w = tau / s0.dt_last if s0.dt_last > 0 else 0.0
+        a = s0.attitude + w * (s0.attitude - s0.attitude_old)
+        P = s0.P.copy()
+        digest = hashlib.blake2b(P.tobytes(), digest_size=16)
+        digest.update(a.tobytes())
+        digest.update(np.float64(alpha).tobytes())
+        return JacobianPoint(f"anchor:{digest.hexdigest()}", P, a, alpha)
+
+    def _refactor(self, P: np.ndarray, att: Attitude, alpha: float, counters: dict, reason: str) -> JacobianPoint:
         jac = JacobianPoint(f"{self._token}:{self._next_key}", P.copy(), att.as_array(), alpha)
         self._next_key += 1
         counters["factorizations"] += 1
+        counters[reason] = counters.get(reason, 0) + 1
         self._factorize(jac)
         return jac
 
@@ -480,7 +612,7 @@ class TransientBearing:
                   + b.sigma * jac.alpha * b.area_nd.ravel() * jac.P * cell_sens[k].ravel())
             S[k, self._mask] = lu.solve(-dR[self._mask])
         self._lus[jac.key] = (lu, S)
-        while len(self._lus) > self.settings.cached_factorizations:
+        while len(self._lus) > self._cache_size:
             self._lus.popitem(last=False)
         return lu, S
 
