@@ -70,3 +70,33 @@ def test_models_without_rayleigh_coefficients_or_low_rank_damping_keep_the_dense
     G = rng.standard_normal((rom.n, rom.n))
     full_rank = ReducedModel(rom.M, rom.C + 1e-3 * (G @ G.T), rom.K, rom.B, rom.Cq, rom.Cv, info=rom.info)
     assert modal_system(full_rank) is None
+
+
+def test_the_structure_fmu_with_the_modal_form_runs_the_same_case(built_fmus, tmp_path):
+    """Reference: the same coupled run (lumped drive, linear bearing, case II: no ramp, whose contact
+    switching would turn rounding differences into different contact onsets) with the
+    Structure FMU's default dense integration, both coupled to a 1e-12 tolerance (at the default 1e-6 the
+    two converge to different iterates within the tolerance). integrator.modal_form = true gives the
+    same time series to 1e-7 of the structure's displacement scale for lengths (the gap is a small
+    difference of micrometre displacements) and of each column's peak otherwise: the rounding of the
+    two coordinate systems (2e-8 seen here on the pitch, 1.6e-8 on the 828-DOF drive in
+    benchmarks/bench_structure_step.py), far below the coupling tolerance."""
+    from orchestrator.cases import Case, Shock
+    from orchestrator.coupling import CouplingSettings
+    from orchestrator.results import read_csv
+    from orchestrator.run import RunSettings, run_case
+
+    case = Case("II", "aluminum base", "lumped-aluminum", ramp=False,
+                shock=Shock(amplitude_g=400.0, width=2e-4, start=0.0))
+    settings = RunSettings(t_end=3e-4, dt=1e-6, coupling=CouplingSettings(tolerance=1e-12), progress=False)
+    runs = {}
+    for modal in (False, True):
+        run_case(case, built_fmus["structure"], built_fmus["linear"], settings, tmp_path / str(modal),
+                 structure_parameters={"integrator.modal_form": modal})
+        runs[modal] = read_csv(tmp_path / str(modal) / "II" / "timeseries.csv")
+    length = max(np.max(np.abs(runs[False][n])) for n in ("disk.displacement", "slider.displacement"))
+    scales = {"slider.flying_height": length, "disk.displacement": length}
+    for name in ("slider.flying_height", "slider.pitch", "disk.displacement", "bearing.force"):
+        dense, modal = runs[False][name], runs[True][name]
+        assert np.max(np.abs(modal - dense)) <= 1e-7 * scales.get(name, np.max(np.abs(dense))), name
+    assert np.max(np.abs(runs[False]["disk.displacement"])) > 1e-6

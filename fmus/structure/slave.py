@@ -9,9 +9,12 @@ outputs the absolute port kinematics y0 + Cq q + Cv q' (static attitude, design 
 The integrator (newmark.py) is Newmark average acceleration for integrator.rho_infinity = 1 and
 generalized-alpha below it (default 0.8: modes the step cannot resolve, such as a stiff contact
 at a slider corner, are damped rather than left ringing). The factorization is kept while h is
-unchanged. When the model's damping is Rayleigh plus the bearings' low-rank damping, the slave
-integrates in the model's modal coordinates (modal_form.py: the same equations, one step O(n r)
-instead of O(n^2)). State: (q, q', q'', load at the state's time) in those coordinates and the time.
+unchanged. With integrator.modal_form = true, and when the model's damping is Rayleigh plus the
+bearings' low-rank damping, the slave integrates in the model's modal coordinates (modal_form.py:
+the same equations, one step O(n r) instead of O(n^2); off by default, because its rounding is
+amplified more: results agree with the dense integration to ~1e-8, and two processes whose BLAS
+sums in another order agree to ~1e-10 instead of 1e-12). State: (q, q', q'', load at the state's
+time) in the coordinates used and the time.
 """
 from __future__ import annotations
 
@@ -58,6 +61,11 @@ _EXTRA = (
     Var("integrator.rho_infinity", "parameter", "1",
         "High-frequency spectral radius of the generalized-alpha integrator: 1 is average acceleration "
         "(no numerical damping); < 1 damps modes the step cannot resolve (stiff contacts)", 0.8),
+    Var("integrator.modal_form", "parameter", None,
+        "Integrate in the reduced model's modal coordinates when its damping is Rayleigh plus low rank "
+        "(modal_form.py): a step O(n r) instead of O(n^2), 10-30x faster for 800-1500 DOF; the results "
+        "agree with the dense integration to ~1e-8 of the port peaks but not to the last bits", False,
+        "Boolean"),
     Var("structure.dof", "calculatedParameter", None, "Number of generalized coordinates of the loaded model", None, "Integer"),
 )
 
@@ -136,9 +144,9 @@ class StructureSlave(ContractSlave):
         if not v["ramp.clearance"] > 0.0:
             raise ValueError(f"ramp.clearance = {v['ramp.clearance']!r} m must be positive")
         m = self.model
-        # the model's modal coordinates when its damping is Rayleigh plus low rank (modal_form.py):
-        # the same equations, a step O(n r) instead of O(n^2)
-        system = modal_system(m) or m
+        # on request, the model's modal coordinates when its damping is Rayleigh plus low rank
+        # (modal_form.py): the same equations, a step O(n r) instead of O(n^2)
+        system = (modal_system(m) if v["integrator.modal_form"] else None) or m
         self._B, self._Cq, self._Cv = system.B, system.Cq, system.Cv
         try:
             self.integrator = NewmarkIntegrator(system.M, system.C, system.K, rho_inf=v["integrator.rho_infinity"])
