@@ -155,6 +155,7 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
     tilt_history = np.maximum(np.abs(col("slider.pitch")), np.abs(col("slider.roll")))
     tilt = float(np.max(tilt_history))
     warnings = []
+    first = None
     if tilt > MAX_MODELLED_TILT:
         first = float(t[np.argmax(tilt_history > MAX_MODELLED_TILT)])
         warnings.append(f"from t = {first * 1e3:.3f} ms the slider tilts up to {tilt * 1e3:.0f} mrad against the disk, "
@@ -188,6 +189,7 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
         "max_slider_tilt_rad": tilt,
         "max_slider_speed_m_s": float(np.max(np.abs(col("slider.flying_height_rate")))),
         "warnings": warnings,
+        "modelled_until_s": first,
         "head_disk_contact": bool(np.max(contact) > 0.0 or np.min(clearance) <= 0.0),
         "coupling": {
             "mode": settings.coupling.mode,

@@ -29,8 +29,9 @@ def test_a_tilt_beyond_what_the_models_describe_is_flagged_with_its_time():
     s = _summary(np.array([1e-4, 0.01, 0.12, 0.3, 0.02, 0.0]))
     assert s["max_slider_tilt_rad"] == 0.3 and s["max_slider_speed_m_s"] == 0.5
     assert len(s["warnings"]) == 1 and "from t = 0.003 ms" in s["warnings"][0] and "300 mrad" in s["warnings"][0]
+    assert s["modelled_until_s"] == 3e-6
 
 
 def test_a_run_within_the_modelled_tilt_has_no_warning():
     s = _summary(np.full(6, 0.5 * MAX_MODELLED_TILT))
-    assert s["warnings"] == []
+    assert s["warnings"] == [] and s["modelled_until_s"] is None
