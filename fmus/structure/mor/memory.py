@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 
+from ..fe.parameters import available_memory_bytes as available_bytes  # MemAvailable, 8 GiB where unknown
 from .checks import StructureModelError
 
 #: the sparse LU of K: FACTOR_REF_ENTRIES at FACTOR_REF_DOF DOFs, growing like n^FACTOR_EXPONENT
@@ -50,18 +51,6 @@ def resident_bytes() -> int:
             return int(fh.read().split()[1]) * os.sysconf("SC_PAGE_SIZE")
     except (OSError, ValueError, IndexError):
         return 0
-
-
-def available_bytes() -> float:
-    """MemAvailable of /proc/meminfo (bytes): what new allocations can get; 8 GiB where unknown."""
-    try:
-        with open("/proc/meminfo") as fh:
-            for line in fh:
-                if line.startswith("MemAvailable:"):
-                    return float(line.split()[1]) * 1024.0
-    except OSError:
-        pass
-    return 8.0 * 2**30
 
 
 def default_limit_bytes() -> float:
