@@ -33,6 +33,7 @@ from dataclasses import dataclass
 import numpy as np
 import scipy.linalg as sla
 
+from .mor.reduce import rayleigh_coefficients_of
 from .reduced_model import ReducedModel
 
 #: eigenvalues of the scaled non-Rayleigh damping below this fraction of the largest (or of 1) are dropped
@@ -105,17 +106,9 @@ class ModalSystem:
         return int(self.C.s.size)
 
 
-def rayleigh_of(model: ReducedModel) -> tuple[float, float] | None:
-    """(alpha, beta) with C = alpha M + beta K + C_np, from the model's info (top level or its summary)."""
-    for where in (model.info, model.info.get("summary")):
-        if isinstance(where, dict) and "rayleigh_alpha" in where and "rayleigh_beta" in where:
-            return float(where["rayleigh_alpha"]), float(where["rayleigh_beta"])
-    return None
-
-
 def modal_system(model: ReducedModel) -> ModalSystem | None:
     """The modal form of a dense reduced model, or None where it would not pay (see the module docstring)."""
-    rayleigh = rayleigh_of(model)
+    rayleigh = rayleigh_coefficients_of(model)
     if rayleigh is None or any(hasattr(getattr(model, name), "toarray") for name in ("M", "C", "K")):
         return None
     M, C, K = (np.asarray(getattr(model, name), float) for name in ("M", "C", "K"))
