@@ -534,6 +534,15 @@ def main(argv=None) -> int:
     return 0
 
 
+def _by_cause(axis, tm, y, channels, total_label: str, ylabel: str, title: str) -> None:
+    """One output's response to each input channel alone (columns of ``y``, m) and their sum, in um."""
+    for j, c in enumerate(channels):
+        axis.plot(tm, y[:, j] * 1e6, label=c)
+    axis.plot(tm, y.sum(axis=1) * 1e6, "k", lw=2, label=total_label)
+    axis.set(xlabel="t (ms)", ylabel=ylabel, title=title)
+    axis.legend(fontsize=7)
+
+
 def plot(t, series, yr, zf, res, path):
     tm = t * 1e3
     ncol = 3 if zf is not None else 2
@@ -546,24 +555,15 @@ def plot(t, series, yr, zf, res, path):
     a0.plot(tm, series["slider.displacement"] * 1e6, "C3", label="slider ref point")
     a0.set(ylabel="um", title="replay check (case %s)" % res.get("case"))
     a0.legend(fontsize=7)
-    a1 = ax[1, 0]
-    for j, c in enumerate(res["channels"]):
-        a1.plot(tm, yr[:, 0, j] * 1e6, label=c)
-    a1.plot(tm, yr[:, 0].sum(axis=1) * 1e6, "k", lw=2, label="sum = gap")
-    a1.set(xlabel="t (ms)", ylabel="gap change (um)", title="gap by cause (reduced model)")
-    a1.legend(fontsize=7)
+    _by_cause(ax[1, 0], tm, yr[:, 0], res["channels"], "sum = gap", "gap change (um)", "gap by cause (reduced model)")
     a2 = ax[0, 1]
     a2.plot(tm, series["bearing.force"] * 1e3, "k", label="bearing force")
     a2.plot(tm, series["ramp.top_force"] * 1e2, "C3", label="ramp top force (N x 100)")
     a2.plot(tm, -series["base.total_acceleration"] / G0 / 10, "C0", label="shock (g / 10)")
     a2.set(ylabel="mN (bearing), N x 100 (ramp), g / 10 (shock)", title="prescribed loads (recorded)")
     a2.legend(fontsize=7)
-    a3 = ax[1, 1]
-    for j, c in enumerate(res["channels"]):
-        a3.plot(tm, yr[:, 3, j] * 1e6, label=c)
-    a3.plot(tm, yr[:, 3].sum(axis=1) * 1e6, "k", lw=2, label="sum = slider ref z")
-    a3.set(xlabel="t (ms)", ylabel="um", title="slider displacement by cause (reduced)")
-    a3.legend(fontsize=7)
+    _by_cause(ax[1, 1], tm, yr[:, 3], res["channels"], "sum = slider ref z", "um",
+              "slider displacement by cause (reduced)")
     if zf is not None:
         parts = parts_of(np.moveaxis(zf, 2, 1)).sum(axis=1)
         a4 = ax[0, 2]
