@@ -42,12 +42,22 @@ def _within(value, reference) -> str:
     return "✓" if abs(value - reference) <= TOLERANCE * abs(reference) else f"✗ ({(value / reference - 1) * 100:+.0f} %)"
 
 
+def modelled(summary: dict) -> dict:
+    """The summary with its peak values taken up to ``modelled_until_s`` when the run left what the
+    models describe (orchestrator/run.py): the values to compare."""
+    return {**summary, **(summary.get("modelled_span") or {})}
+
+
 def comparison_rows(summaries: dict[str, dict]) -> list[tuple[str, str, str, str, str]]:
-    """(case, quantity, ours, paper, verdict) rows."""
+    """(case, quantity, ours, paper, verdict) rows, from the modelled span of each run."""
     rows = []
+    summaries = {name: modelled(s) for name, s in summaries.items()}
     for name, s in summaries.items():
         paper = PAPER.get(name, {})
         disk = s["max_disk_displacement_m"]
+        until = s.get("modelled_until_s")
+        if until is not None:
+            rows.append((name, "values below taken up to", _ms(until), "–", "(the run's warning)"))
         rows.append((name, "max disk displacement", _um(disk), _um(paper.get("max_disk_displacement_m")),
                      _within(disk, paper.get("max_disk_displacement_m"))))
         if "base_share_min" in paper:

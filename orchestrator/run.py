@@ -142,9 +142,30 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     return summary
 
 
+def _maxima(col, upto: slice) -> dict:
+    """The peak values summary.json reports, over the samples ``upto``."""
+    clearance = col("bearing.min_clearance")[upto]
+    ramp_force = np.maximum(col("ramp.top_force"), col("ramp.bottom_force"))[upto]
+    return {
+        "max_disk_displacement_m": float(np.max(np.abs(col("disk.displacement")[upto]))),
+        "min_clearance_m": float(np.min(clearance)),
+        "max_clearance_m": float(np.max(clearance)),
+        "max_contact_force_N": float(np.max(col("bearing.contact_force")[upto])),
+        "max_ramp_contact_force_N": float(np.max(ramp_force)),
+        "base_displacement_spindle_max_m": float(np.max(np.abs(col("base.displacement_spindle")[upto]))),
+        "base_displacement_pivot_max_m": float(np.max(np.abs(col("base.displacement_pivot")[upto]))),
+    }
+
+
 def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, status: str, error: str | None,
               wall_time: float) -> dict:
-    """The summary.json fields (SI units; names end in their unit)."""
+    """The summary.json fields (SI units; names end in their unit).
+
+    The peak values cover the whole run. When the slider's tilt leaves what the models describe
+    (MAX_MODELLED_TILT), ``modelled_until_s`` is the time it first does and ``modelled_span`` holds
+    the same peak values up to that time: those are the ones to set beside measurements or the
+    paper (the report does).
+    """
     col = rec.column
     t = col("time")
     ramp_force = np.maximum(col("ramp.top_force"), col("ramp.bottom_force"))
@@ -156,11 +177,16 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
     tilt = float(np.max(tilt_history))
     warnings = []
     first = None
+    modelled_span = None
     if tilt > MAX_MODELLED_TILT:
-        first = float(t[np.argmax(tilt_history > MAX_MODELLED_TILT)])
+        k = int(np.argmax(tilt_history > MAX_MODELLED_TILT))
+        first = float(t[k])
+        modelled_span = _maxima(col, slice(0, k + 1))
         warnings.append(f"from t = {first * 1e3:.3f} ms the slider tilts up to {tilt * 1e3:.0f} mrad against the disk, "
                         f"beyond the {MAX_MODELLED_TILT * 1e3:.0f} mrad the linear structure (no gimbal limiters, no "
-                        "dimple separation) and the small-angle spacing describe: later values are not physical")
+                        "dimple separation) and the small-angle spacing describe: later values are not physical "
+                        "(summary.json modelled_span has the peaks up to then)")
+    peaks = _maxima(col, slice(None))
     return {
         "case": case.name,
         "description": case.description,
@@ -176,20 +202,21 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
                   "start_s": case.shock.start},
         "static_attitude": {"flying_height_m": static["static.flying_height"], "pitch_rad": static["static.pitch"],
                             "roll_rad": static["static.roll"]},
-        "max_disk_displacement_m": float(np.max(np.abs(col("disk.displacement")))),
-        "min_clearance_m": float(np.min(clearance)),
-        "max_clearance_m": float(np.max(clearance)),
-        "max_contact_force_N": float(np.max(contact)),
+        "max_disk_displacement_m": peaks["max_disk_displacement_m"],
+        "min_clearance_m": peaks["min_clearance_m"],
+        "max_clearance_m": peaks["max_clearance_m"],
+        "max_contact_force_N": peaks["max_contact_force_N"],
         "ramp_contact": bool(in_contact.size),
         "ramp_contact_first_time_s": float(t[in_contact[0]]) if in_contact.size else None,
-        "max_ramp_contact_force_N": float(np.max(ramp_force)),
-        "base_displacement_spindle_max_m": float(np.max(np.abs(col("base.displacement_spindle")))),
-        "base_displacement_pivot_max_m": float(np.max(np.abs(col("base.displacement_pivot")))),
+        "max_ramp_contact_force_N": peaks["max_ramp_contact_force_N"],
+        "base_displacement_spindle_max_m": peaks["base_displacement_spindle_max_m"],
+        "base_displacement_pivot_max_m": peaks["base_displacement_pivot_max_m"],
         "liftoff": bool(np.max(clearance) > LIFTOFF_CLEARANCE),
         "max_slider_tilt_rad": tilt,
         "max_slider_speed_m_s": float(np.max(np.abs(col("slider.flying_height_rate")))),
         "warnings": warnings,
         "modelled_until_s": first,
+        "modelled_span": modelled_span,
         "head_disk_contact": bool(np.max(contact) > 0.0 or np.min(clearance) <= 0.0),
         "coupling": {
             "mode": settings.coupling.mode,
