@@ -45,15 +45,13 @@ def symmetric_newmark(M, C, K):
     COLAMD with threshold pivoting, whose fill is several times larger: the full model gets the
     faster solver, so the speed ratio is not flattered."""
     from fmus.structure.mor.checks import factor_symmetric
-    from fmus.structure.newmark import BETA, GAMMA, NewmarkIntegrator
+    from fmus.structure.newmark import NewmarkIntegrator
 
     class Integrator(NewmarkIntegrator):
-        def _factorize(self, h: float) -> None:
+        def _factor(self, K_eff):
             if not self.sparse:
-                return super()._factorize(h)
-            K_eff = self.K + (GAMMA / (BETA * h)) * self.C + (1.0 / (BETA * h * h)) * self.M
-            self._solve = factor_symmetric(K_eff, "K_eff", "full model").solve
-            self._h = h
+                return super()._factor(K_eff)
+            return factor_symmetric(K_eff, "K_eff", "full model").solve
 
     return Integrator(M, C, K)
 

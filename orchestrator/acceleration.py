@@ -10,6 +10,11 @@ contact". Each strategy turns the current iterate x_k and its image H(x_k) into 
 - :class:`IQNILS`: interface quasi-Newton with an inverse Jacobian from least squares
   (Degroote, Bathe & Vierendeels 2009): with V = [dr], W = [dH] of previous iterations,
   c = argmin |V c + r_k| and x_{k+1} = H(x_k) + W c; columns may be kept from previous steps.
+  They describe this step only while the interface behaves as it did there: when the step's
+  first residual is above ``reuse_below`` (a contact closing or opening since, which the
+  predictor missed), the step starts afresh with relaxation instead. Stale columns from the
+  other side of a contact kink throw the second pass deep into the contact (10^4 N seen in
+  case II at 1.40 ms) and cost about twice the passes.
 """
 from __future__ import annotations
 
@@ -64,14 +69,21 @@ class Aitken:
 class IQNILS:
     name = "iqn-ils"
 
-    def __init__(self, omega0: float = 0.5, reuse_steps: int = 4, filter_eps: float = 1e-10):
+    def __init__(self, omega0: float = 0.5, reuse_steps: int = 4, filter_eps: float = 1e-10,
+                 reuse_below: float = 1e-2):
         self.omega0 = omega0
         self.reuse_steps = reuse_steps
         self.filter_eps = filter_eps
+        self.reuse_below = reuse_below
+        self._use_old = True
         self._old: deque[tuple[list, list]] = deque(maxlen=max(reuse_steps, 1))
         self._V: list[np.ndarray] = []
         self._W: list[np.ndarray] = []
         self._r_prev = self._hx_prev = None
+
+    def __setstate__(self, state: dict) -> None:
+        # checkpoints written before the reuse rule existed resume with its default
+        self.__dict__.update({"reuse_below": 1e-2, "_use_old": True, **state})
 
     def start_step(self) -> None:
         self._V, self._W = [], []
@@ -82,9 +94,12 @@ class IQNILS:
         if self._r_prev is not None:
             self._V.insert(0, r - self._r_prev)
             self._W.insert(0, hx - self._hx_prev)
+        else:
+            self._use_old = float(np.max(np.abs(r))) <= self.reuse_below
         self._r_prev, self._hx_prev = r, hx
-        V = self._V + [v for step in self._old for v in step[0]]
-        W = self._W + [w for step in self._old for w in step[1]]
+        old = self._old if self._use_old else ()
+        V = self._V + [v for step in old for v in step[0]]
+        W = self._W + [w for step in old for w in step[1]]
         if not V:
             return x + self.omega0 * r
         Vm, Wm = self._filtered(np.column_stack(V), np.column_stack(W))

@@ -60,6 +60,8 @@ class Checkpoints:
             "bearing": _serialized(system.bearing),
             "history": [np.array(x) for x in system.history],
             "acceleration": system.acceleration,
+            "master": {"contact": system.contact, "impact_steps": system.impact_steps,
+                       "halved_steps": system.halved_steps},
             "recorder": {"names": recorder.names, "units": recorder.units, "data": recorder.data.copy()},
         }
         _write_atomically(self.folder / "state.pkl", pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))
@@ -129,6 +131,8 @@ class Checkpoint:
                 fmu.free_state(state)
         system.history = [np.array(x) for x in self.state["history"]]
         system.acceleration = self.state["acceleration"]
+        for name, value in self.state.get("master", {}).items():  # absent in checkpoints of older versions
+            setattr(system, name, value)
         saved = self.state["recorder"]
         if saved["names"] != recorder.names:
             raise UsageError(f"--resume {self.folder}: the FMUs now record other variables than the checkpoint")

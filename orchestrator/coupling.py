@@ -15,6 +15,14 @@ H(x) = (bearing load, ramp forces).
   integrators, up to the tolerance.
 - **loose** coupling makes one pass per step with the previous step's bearing load (explicit,
   first order in the step).
+
+**Impact steps.** A head-disk contact lasts nanoseconds, far less than a step even after
+halving; its end-of-step force would be carried by the structure's integrator into the next step
+and add energy at every bounce (fmus/structure/newmark.py). A step that starts in head-disk
+contact (the bearing's ``bearing.contact_force`` > 0 at its start) is therefore taken as an
+impact step (the structure's ``integrator.impact_step`` input, when it has one), and a step that
+converged without it but ends in contact is iterated again as one. The flag is fixed during a
+step's iteration, so each pass is the same smooth map.
 """
 from __future__ import annotations
 
@@ -29,6 +37,7 @@ from .fmu import Fmu, FmuStepDiscarded
 from .ramp import RampContact
 
 RAMP_FORCES = ("ramp.top_force", "ramp.bottom_force")
+IMPACT_INPUT = "integrator.impact_step"
 RAMP_GAPS = ("ramp.top_gap", "ramp.bottom_gap")
 UNKNOWNS = LOAD_NAMES + RAMP_FORCES
 
@@ -80,6 +89,12 @@ class CoupledSystem:
         self._s_out = structure.refs(self._s_out_names)
         self._b_in = bearing.refs(ATTITUDE_NAMES)
         self._b_out = bearing.refs(LOAD_NAMES)
+        self._b_contact = bearing.refs(["bearing.contact_force"])
+        self._impact = IMPACT_INPUT in structure.variables
+        #: head-disk contact at the end of the last accepted step (= the start of the next)
+        self.contact = False
+        #: steps (and sub-steps) taken as impact steps
+        self.impact_steps = 0
         self.slider_length = slider_length
         self.acceleration = acceleration.make(settings.acceleration)
         self.history: list[np.ndarray] = []
@@ -116,8 +131,10 @@ class CoupledSystem:
         return static_attitude
 
     # -- one pass H(x) ---------------------------------------------------------------------
-    def _pass(self, t: float, h: float, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    def _pass(self, t: float, h: float, x: np.ndarray, impact: bool = False) -> tuple[np.ndarray, np.ndarray]:
         self.structure.set_reals(self._s_in, x)
+        if self._impact:
+            self.structure.set({IMPACT_INPUT: impact})
         self.structure.do_step(t, h)
         ys = self.structure.get_reals(self._s_out, self._s_out_names)
         self.bearing.set_reals(self._b_in, ys[:6])
@@ -136,10 +153,14 @@ class CoupledSystem:
     # -- steps -----------------------------------------------------------------------------
     def step(self, t: float, h: float) -> StepReport:
         if self.settings.mode == "loose":
-            hx, _ = self._pass(t, h, self.history[-1])
-            self._accept(hx)
+            impact = self._impact and self.contact
+            hx, _ = self._pass(t, h, self.history[-1], impact)
+            self._accept(hx, impact)
             return StepReport(1, 0.0)
         return self._strong_step(t, h)
+
+    def _in_contact(self) -> bool:
+        return float(self.bearing.get_reals(self._b_contact)[0]) > 0.0
 
     def _strong_step(self, t: float, h: float, depth: int = 0) -> StepReport:
         """Iterate the step to convergence; if it does not converge, redo it as two half steps.
@@ -152,7 +173,7 @@ class CoupledSystem:
         b_state = self.bearing.get_state()
         try:
             try:
-                return self._iterate(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
+                return self._converge(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
             except CouplingError:
                 if depth >= self.settings.max_halvings:
                     raise
@@ -168,7 +189,24 @@ class CoupledSystem:
             self.structure.free_state(s_state)
             self.bearing.free_state(b_state)
 
-    def _iterate(self, t: float, h: float, s_state, b_state, can_halve: bool = False) -> StepReport:
+    def _converge(self, t: float, h: float, s_state, b_state, can_halve: bool) -> StepReport:
+        """Iterate the step (an impact step if it starts in contact); accept it, after iterating it
+        again as an impact step if it ends in contact without having been one."""
+        impact = self._impact and self.contact
+        report, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
+        if self._impact and not impact and self._in_contact():
+            self.structure.set_state(s_state)
+            self.bearing.set_state(b_state)
+            impact = True
+            again, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
+            report = StepReport(report.iterations + again.iterations, again.residual)
+        self.acceleration.end_step()
+        self._accept(x, impact)
+        return report
+
+    def _iterate(self, t: float, h: float, s_state, b_state, impact: bool = False,
+                 can_halve: bool = False) -> tuple[StepReport, np.ndarray]:
+        """Passes until converged: (report, the converged x); the step is not accepted yet."""
         acc = self.acceleration
         acc.start_step()
         x = self._predict()
@@ -181,16 +219,14 @@ class CoupledSystem:
                 self.structure.set_state(s_state)
                 self.bearing.set_state(b_state)
             try:
-                hx, ys = self._pass(t, h, x)
+                hx, ys = self._pass(t, h, x, impact)
             except FmuStepDiscarded as exc:  # an FMU refused this step: a shorter one may do
                 raise CouplingError(f"step of {h:.3g} s at t = {t:.9g} s rejected: {exc}") from None
             residual = self._residual(x, hx)
             attitude = ys[:3]
             change = 0.0 if attitude_prev is None else float(np.max(np.abs(attitude - attitude_prev) / self._a_scale))
             if residual < self.settings.tolerance and change < self.settings.tolerance:
-                acc.end_step()
-                self._accept(x)
-                return StepReport(k, residual)
+                return StepReport(k, residual), x
             attitude_prev = attitude
             residuals.append(residual)
             if (can_halve and len(residuals) > 2 * window
@@ -207,5 +243,7 @@ class CoupledSystem:
             f"residual {residual:.3g} > tolerance {self.settings.tolerance:g}. "
             f"Try a smaller --dt or another --acceleration.")
 
-    def _accept(self, x: np.ndarray) -> None:
+    def _accept(self, x: np.ndarray, impact: bool) -> None:
         self.history = [self.history[-1], x]
+        self.contact = self._in_contact()
+        self.impact_steps += int(impact)

@@ -173,10 +173,10 @@ def test_outputs_have_no_direct_feedthrough_as_declared(built_fmus, kind):
         fmu.exit_initialization()
         outputs = fmu.refs([v.name for v in fmu.description.modelVariables
                             if v.causality == "output" and v.type == "Real"])
-        inputs = [v.name for v in fmu.description.modelVariables if v.causality == "input"]
+        inputs = [v for v in fmu.description.modelVariables if v.causality == "input"]
         before = fmu.get_reals(outputs)
-        for name in inputs:
-            fmu.set({name: fmu.get(name) * 1.5 + 1e-3})
+        for v in inputs:
+            fmu.set({v.name: True if v.type == "Boolean" else fmu.get(v.name) * 1.5 + 1e-3})
         assert np.array_equal(fmu.get_reals(outputs), before)
         fmu.do_step(0.0, 1e-6)
         assert not np.array_equal(fmu.get_reals(outputs), before)

@@ -98,11 +98,11 @@ def signals_in_passes(monkeypatch, signals: dict[int, int]) -> None:
     original = coupling.CoupledSystem._pass
     count = {"n": 0}
 
-    def _pass(self, t, h, x):
+    def _pass(self, t, h, x, *args):
         count["n"] += 1
         if count["n"] in signals:
             signal.raise_signal(signals[count["n"]])
-        return original(self, t, h, x)
+        return original(self, t, h, x, *args)
 
     monkeypatch.setattr(coupling.CoupledSystem, "_pass", _pass)
     # the default handlers of an interactive run (an earlier test may have left others), so the run

@@ -24,13 +24,33 @@ v1 = v0 + h ((1 - gamma) a0 + gamma a1). Divided by (1 - alpha_f), one step solv
 At rho_inf = 1 (alpha_m = alpha_f = 1/2, c_m = a_f = a_m = 1) the last two terms are the residual of
 the equation of motion at t0, zero for every state this integrator produces, and the step is the
 average-acceleration step exactly; it is then skipped. f0 is the load the state was reached
-with (NewmarkState.f). The factorization of K_eff is kept and reused while h does not change
+with (NewmarkState.f). The factorizations of K_eff are kept and reused (the last few step sizes)
 (dense LU for reduced models, sparse LU for full ones, or the matrices' own ``factorize()`` for
 structured ones such as modal_form.DiagonalPlusLowRank).
+
+**Impact steps.** A contact much shorter than the step (a slider corner's asperity contact lasts
+nanoseconds) enters a step only through its end-of-step force f1. Every member above then carries
+that force into the next step through a0 and f0 (the load is taken to vary linearly over a step):
+a contact that ends inside the next step still pushes for its whole length, and when the steps
+grow after a halved impact the push grows with them. That adds energy: a mass thrown back from a
+stiff unilateral spring returns up to 2.8 times faster than it came (rho_inf = 0.8, 1 us steps;
+tests/test_newmark_and_acceleration.py), which spun the slider up after its landing. A step with
+``impact=True`` uses instead the Newmark member gamma = 1, beta = 1/2,
+
+    x1 = x0 + h v0 + h^2/2 a1,   v1 = v0 + h a1,   M a1 + C v1 + K x1 = f1,
+    (K + 2/h C + 2/h^2 M) x1 = f1 + M (2/h^2)(x0 + h v0) + C (2/h x0 + v0),
+
+in which neither a0 nor f0 appears: the impulse of the step is h f1, the contact force acts as a
+constant over the step it was found in and not beyond. It is first-order accurate and dissipative
+(unconditionally stable, 2 beta >= gamma >= 1/2): the rebound is never faster than the impact.
+The master takes the steps that start or end in head-disk contact this way
+(orchestrator/coupling.py); the state it leaves satisfies the equation of motion at t1, so the
+generalized-alpha steps resume from it as from an initial state.
 """
 from __future__ import annotations
 
 import math
+from collections import OrderedDict
 from dataclasses import dataclass
 
 import numpy as np
@@ -40,6 +60,8 @@ import scipy.sparse.linalg as spla
 
 GAMMA = 0.5
 BETA = 0.25
+#: factorizations kept per integrator: a halved step and its neighbours, regular and impact
+CACHED_FACTORIZATIONS = 6
 
 
 @dataclass
@@ -81,19 +103,32 @@ class NewmarkIntegrator:
         self._c_m = (1.0 - alpha_m) / (1.0 - alpha_f)
         self._a_f = alpha_f / (1.0 - alpha_f)
         self._a_m = alpha_m / (1.0 - alpha_f)
-        self._h = None
-        self._solve = None
+        #: factorizations of K_eff per (h, impact), the most recent few (halved steps alternate h)
+        self._solves: OrderedDict[tuple[float, bool], object] = OrderedDict()
 
-    def _factorize(self, h: float) -> None:
-        K_eff = self.K + (self.gamma / (self.beta * h)) * self.C + (self._c_m / (self.beta * h * h)) * self.M
-        if hasattr(K_eff, "factorize"):
-            self._solve = K_eff.factorize()
-        elif self.sparse:
-            self._solve = spla.splu(sp.csc_matrix(K_eff)).solve
+    def _solver(self, h: float, impact: bool):
+        key = (h, impact)
+        if key in self._solves:
+            self._solves.move_to_end(key)
+            return self._solves[key]
+        if impact:
+            K_eff = self.K + (2.0 / h) * self.C + (2.0 / (h * h)) * self.M
         else:
-            lu = sla.lu_factor(np.asarray(K_eff))
-            self._solve = lambda rhs: sla.lu_solve(lu, rhs)
-        self._h = h
+            K_eff = self.K + (self.gamma / (self.beta * h)) * self.C + (self._c_m / (self.beta * h * h)) * self.M
+        solve = self._factor(K_eff)
+        self._solves[key] = solve
+        if len(self._solves) > CACHED_FACTORIZATIONS:
+            self._solves.popitem(last=False)
+        return solve
+
+    def _factor(self, K_eff):
+        """A solve function for K_eff."""
+        if hasattr(K_eff, "factorize"):
+            return K_eff.factorize()
+        if self.sparse:
+            return spla.splu(sp.csc_matrix(K_eff)).solve
+        lu = sla.lu_factor(np.asarray(K_eff))
+        return lambda rhs: sla.lu_solve(lu, rhs)
 
     def initial_acceleration(self, x: np.ndarray, v: np.ndarray, f: np.ndarray) -> np.ndarray:
         """a0 from the equation of motion at the start time."""
@@ -104,13 +139,18 @@ class NewmarkIntegrator:
             return spla.spsolve(sp.csc_matrix(self.M), rhs)
         return np.linalg.solve(np.asarray(self.M), rhs)
 
-    def step(self, state: NewmarkState, f1: np.ndarray, h: float) -> NewmarkState:
-        """Advance by h with the load f1 at the end of the step; returns a new state (with f = f1)."""
+    def step(self, state: NewmarkState, f1: np.ndarray, h: float, impact: bool = False) -> NewmarkState:
+        """Advance by h with the load f1 at the end of the step; returns a new state (with f = f1).
+
+        ``impact``: take the step with the memory-free member gamma = 1, beta = 1/2 (module docstring)."""
         if h <= 0.0 or not np.isfinite(h):
             raise ValueError(f"Newmark step size must be positive and finite, got {h!r}")
-        if h != self._h:
-            self._factorize(h)
+        solve = self._solver(h, impact)
         x0, v0, a0 = state.x, state.v, state.a
+        if impact:
+            x1 = solve(f1 + self.M @ ((2.0 / (h * h)) * (x0 + h * v0)) + self.C @ ((2.0 / h) * x0 + v0))
+            a1 = (2.0 / (h * h)) * (x1 - x0 - h * v0)
+            return NewmarkState(x1, v0 + h * a1, a1, np.array(f1, float, copy=True))
         gamma, beta = self.gamma, self.beta
         p = x0 + h * v0 + (h * h * (0.5 - beta)) * a0
         rhs = (f1 + self.M @ ((self._c_m / (beta * h * h)) * p)
@@ -118,7 +158,7 @@ class NewmarkIntegrator:
         if self.rho_inf < 1.0:
             f0 = state.f if state.f is not None else self.M @ a0 + self.C @ v0 + self.K @ x0
             rhs = rhs + self._a_f * (f0 - self.C @ v0 - self.K @ x0) - self._a_m * (self.M @ a0)
-        x1 = self._solve(rhs)
+        x1 = solve(rhs)
         a1 = (x1 - p) / (beta * h * h)
         v1 = v0 + h * ((1.0 - gamma) * a0 + gamma * a1)
         return NewmarkState(x1, v1, a1, np.array(f1, float, copy=True))

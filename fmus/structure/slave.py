@@ -8,7 +8,9 @@ with the inputs taken as their end-of-step values (docs/interface.md, "Time conv
 outputs the absolute port kinematics y0 + Cq q + Cv q' (static attitude, design ramp clearance).
 The integrator (newmark.py) is Newmark average acceleration for integrator.rho_infinity = 1 and
 generalized-alpha below it (default 0.8: modes the step cannot resolve, such as a stiff contact
-at a slider corner, are damped rather than left ringing). The factorization is kept while h is
+at a slider corner, are damped rather than left ringing); a step with the input
+integrator.impact_step = true uses the memory-free member gamma = 1, beta = 1/2 (newmark.py:
+a contact shorter than the step adds no energy). The factorization is kept while h is
 unchanged. With integrator.modal_form = true, and when the model's damping is Rayleigh plus the
 bearings' low-rank damping, the slave integrates in the model's modal coordinates (modal_form.py:
 the same equations, one step O(n r) instead of O(n^2); off by default, because its rounding is
@@ -66,6 +68,11 @@ _EXTRA = (
         "(modal_form.py): a step O(n r) instead of O(n^2), 10-30x faster for 800-1500 DOF; the results "
         "agree with the dense integration to ~1e-8 of the port peaks but not to the last bits", False,
         "Boolean"),
+    Var("integrator.impact_step", "input", None,
+        "Take the next step as an impact step (Newmark gamma = 1, beta = 1/2): the end-of-step load acts as a "
+        "constant over the step and is not carried into the next one, so a contact shorter than the step adds "
+        "no energy. A master sets it for steps that start or end in head-disk contact (docs/coupling.md)",
+        False, "Boolean"),
     Var("structure.dof", "calculatedParameter", None, "Number of generalized coordinates of the loaded model", None, "Integer"),
 )
 
@@ -174,7 +181,7 @@ class StructureSlave(ContractSlave):
         return self._B @ u
 
     def step(self, t: float, h: float) -> None:
-        self.state = self.integrator.step(self.state, self._load(t + h), h)
+        self.state = self.integrator.step(self.state, self._load(t + h), h, impact=bool(self.values["integrator.impact_step"]))
         self._write_outputs()
 
     def _write_outputs(self) -> None:
