@@ -24,7 +24,8 @@ Scenarios (both on the FMU's default grid and HDI models):
 Per accepted step (all passes together): wall time, factorizations (SuperLU splu calls), residual evaluations,
 Jacobian assemblies, triangular-solve pairs (chord and GMRES iterations + 3 per factorization for the step
 sensitivity), Euler fallbacks, and the step time over one triangular-solve pair of that grid's Jacobian
-(medians over the steps of a scenario, and totals, then medians over the repeats). The settings variants
+(medians over the steps of a scenario, and totals, then medians over the repeats; the JSON keeps these
+summaries, not the per-step records). The settings variants
 (VARIANTS: the session-2 solver, then each session-3 change added in turn: anchored refresh point, 5 nm
 clearance floor, step-ratio cap, Newton-Krylov = the default) run on the same bearing in the same run,
 interleaved per repeat.
@@ -266,10 +267,8 @@ def main() -> None:
         for variant in args.variants:
             reps = [_summary(r, pair) for r in raw[variant][name]]
             summary = {k: statistics.median(r[k] for r in reps) for k in reps[0]}
-            summary["per_step_last_repeat"] = raw[variant][name][-1]
             result["results"][name][variant] = summary
-            short = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in summary.items()
-                     if k != "per_step_last_repeat"}
+            short = {k: (round(v, 4) if isinstance(v, float) else v) for k, v in summary.items()}
             print(f"{name:8s} {variant:10s} {json.dumps(short)}")
     args.out.write_text(json.dumps(result, indent=1))
     print(f"wrote {args.out}")

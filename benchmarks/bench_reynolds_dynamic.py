@@ -1,13 +1,24 @@
 """Benchmark of the time-dependent Reynolds bearing (ReynoldsBearing FMU).
 
-1. Cost of one communication step (dt = 1 us) of TransientBearing at a grid, through a shock-like prescribed
-   motion, as a ratio to one pair of sparse triangular solves (L and U) of that grid's time-discrete Jacobian,
-   and to one factorization; medians over the steps, all measured in this run.
+1. Cost of one communication step (dt = 1 us) of TransientBearing at a grid, through the shock-like prescribed
+   motion of bench_bearing_landing.py's ``flying`` scenario, as a ratio to one pair of sparse triangular solves
+   (L and U) of that grid's time-discrete Jacobian (and to one factorization, one residual evaluation), all
+   measured in the same repeat on a fresh TransientBearing (cold factorization cache):
+
+   - ``coupled``: the step as a strong-coupling master drives it, ``--passes`` passes (default 3) each restoring
+     the saved state and stepping with an end-of-step attitude off by 0.2, 0.02, ... of the step's motion, the
+     last one exact (bench_bearing_landing.replay), with the loads after every pass (the FMU computes them in
+     every fmi2DoStep); per step: wall time, residual evaluations, Jacobian assemblies, triangular-solve pairs,
+     factorizations (counted in a separate, instrumented repeat);
+   - ``single pass``: one pass per step (the session-2 measurement), with and without the loads.
+
+   Medians over the steps of a repeat, ratios formed within the repeat, then medians over ``--repeats``.
 2. A coupled run: Structure FMU + ReynoldsBearing FMU through the orchestrator (orchestrator.run.run_case, strong
    coupling, IQN-ILS) of 5 ms at the default communication step: wall time, coupling passes per step, bearing
    chord iterations and factorizations per step.
 
-    python benchmarks/bench_reynolds_dynamic.py [--grid NX NY] [--cases I II III] [--t-end 5e-3] [--skip-coupled]
+    python benchmarks/bench_reynolds_dynamic.py [--grid NX NY] [--repeats 3] [--passes 3] [--cases I II III]
+                                                [--t-end 5e-3] [--skip-coupled]
 
 Writes benchmarks/bench_reynolds_dynamic.json (or --out).
 """
@@ -15,7 +26,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import statistics
 import tempfile
 import time
@@ -24,7 +34,8 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
+from bench_bearing_landing import flying_schedule, instrument, replay
+from fmus.airbearing.reynolds import Attitude, OperatingConditions, dynamic, load_design
 from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, static_equilibrium
 from fmus.airbearing.reynolds.hdi import HdiModel
 from fmus.airbearing.reynolds.reynolds import TimeTerm
@@ -37,32 +48,12 @@ def default_grid() -> tuple[int, int]:
     return int(starts["grid.nx"]), int(starts["grid.ny"])
 
 
-def step_cost(grid: tuple[int, int], steps: int = 300, dt: float = 1e-6) -> dict:
-    design = load_design()
-    bearing = FilmBearing(design, OperatingConditions(), grid=grid)
-    tb = TransientBearing(bearing, HdiModel(design, bearing.cells))
-    t0 = time.perf_counter()
-    eq = static_equilibrium(tb, static_targets(design, 24.5e-3), initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
-    static_time = time.perf_counter() - t0
-    a0 = eq.attitude.as_array()
-    state = tb.start(eq.attitude, eq.P)
-    advance, with_loads = [], []
-    for k in range(1, steps + 1):
-        t = k * dt
-        s = math.sin(2 * math.pi * t / 200e-6) if t < 200e-6 else 0.0
-        a = Attitude.from_array(a0 + np.array([-5e-9 * s, 10e-6 * s * abs(s), 2e-6 * s]))
-        t1 = time.perf_counter()
-        state = tb.advance(state, a, dt)
-        t2 = time.perf_counter()
-        tb.loads(state)
-        t3 = time.perf_counter()
-        advance.append(t2 - t1)
-        with_loads.append(t3 - t1)
-    # one triangular solve pair and one factorization of this grid's time-discrete Jacobian
-    Hf, Hc, _ = bearing.spacing_fields(eq.attitude)
+def _timings(bearing, state, dt: float) -> dict:
+    """Median times of one factorization, one triangular-solve pair and one residual of the time-discrete Jacobian."""
+    Hf, Hc, _ = bearing.spacing_fields(Attitude.from_array(state.attitude))
     term = TimeTerm(bearing.sigma, 1.5 / (bearing.conditions.omega * dt), np.zeros(bearing.shape))
     P = state.P
-    R, J = bearing.residual_jacobian(P, Hf, Hc, term)
+    R, J = type(bearing).residual_jacobian(bearing, P, Hf, Hc, term)
     factor_times, solve_times, residual_times = [], [], []
     for _ in range(5):
         t1 = time.perf_counter()
@@ -73,25 +64,80 @@ def step_cost(grid: tuple[int, int], steps: int = 300, dt: float = 1e-6) -> dict
         lu.solve(R)
         solve_times.append(time.perf_counter() - t1)
         t1 = time.perf_counter()
-        bearing.residual_jacobian(P, Hf, Hc, term, jacobian=False)
+        type(bearing).residual_jacobian(bearing, P, Hf, Hc, term, jacobian=False)
         residual_times.append(time.perf_counter() - t1)
-    solve = statistics.median(solve_times)
-    factor = statistics.median(factor_times)
-    med = statistics.median(advance)
-    med_loads = statistics.median(with_loads)
-    c = state.counters
-    return {
-        "grid": list(grid), "unknowns": bearing.n_unknowns, "lu_nonzeros": int(lu.L.nnz + lu.U.nnz),
-        "static_solve_s": static_time,
-        "step_median_s": med, "step_with_loads_median_s": med_loads,
-        "triangular_solve_pair_s": solve, "factorization_s": factor,
-        "residual_evaluation_s": statistics.median(residual_times),
-        "step_over_solve_pair": med / solve, "step_with_loads_over_solve_pair": med_loads / solve,
-        "step_over_factorization": med_loads / factor,
-        "chord_iterations_per_step": c["chord_iterations"] / c["steps"],
-        "factorizations_per_step": c["factorizations"] / c["steps"],
-        "steps": steps, "dt_s": dt,
-    }
+    return {"triangular_solve_pair_s": statistics.median(solve_times), "factorization_s": statistics.median(factor_times),
+            "residual_evaluation_s": statistics.median(residual_times), "lu_nonzeros": int(lu.L.nnz + lu.U.nnz)}
+
+
+def _coupled_steps(tb, state, schedule, passes: int) -> list[float]:
+    """Wall time per communication step of the master-like replay, with the loads after every pass."""
+    walls = []
+    for h, a_end in schedule:
+        da = a_end - state.attitude
+        t0 = time.perf_counter()
+        for k in range(passes):
+            delta = 0.2 * 0.1 ** k * da if k < passes - 1 else 0.0 * da
+            result = tb.advance(state, Attitude.from_array(a_end + delta), h)
+            tb.loads(result)
+        walls.append(time.perf_counter() - t0)
+        state = result
+    return walls
+
+
+def step_cost(grid: tuple[int, int], repeats: int = 3, passes: int = 3, steps: int = 150, dt: float = 1e-6) -> dict:
+    design = load_design()
+    bearing = FilmBearing(design, OperatingConditions(), grid=grid)
+    hdi = HdiModel(design, bearing.cells)
+    t0 = time.perf_counter()
+    eq = static_equilibrium(TransientBearing(bearing, hdi), static_targets(design, 24.5e-3),
+                            initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+    static_time = time.perf_counter() - t0
+    schedule = flying_schedule(eq, steps)
+    reps = []
+    for rep in range(repeats):
+        tb = TransientBearing(bearing, hdi)
+        coupled = _coupled_steps(tb, tb.start(eq.attitude, eq.P), schedule, passes)
+        tb = TransientBearing(bearing, hdi)
+        state = tb.start(eq.attitude, eq.P)
+        single, single_loads = [], []
+        for h, a_end in schedule:
+            t1 = time.perf_counter()
+            state = tb.advance(state, Attitude.from_array(a_end), h)
+            t2 = time.perf_counter()
+            tb.loads(state)
+            single.append(t2 - t1)
+            single_loads.append(time.perf_counter() - t1)
+        timing = _timings(bearing, state, dt)
+        pair = timing["triangular_solve_pair_s"]
+        med = statistics.median(coupled)
+        reps.append({**timing, "coupled_step_median_s": med, "coupled_step_mean_s": statistics.fmean(coupled),
+                     "coupled_step_over_solve_pair": med / pair,
+                     "coupled_step_mean_over_solve_pair": statistics.fmean(coupled) / pair,
+                     "coupled_step_over_residual": med / timing["residual_evaluation_s"],
+                     "coupled_step_over_factorization": med / timing["factorization_s"],
+                     "single_pass_step_median_s": statistics.median(single),
+                     "single_pass_step_with_loads_median_s": statistics.median(single_loads),
+                     "single_pass_step_over_solve_pair": statistics.median(single) / pair,
+                     "single_pass_step_with_loads_over_solve_pair": statistics.median(single_loads) / pair,
+                     "residual_over_solve_pair": timing["residual_evaluation_s"] / pair,
+                     "chord_iterations_per_single_pass_step": state.counters["chord_iterations"] / state.counters["steps"],
+                     "factorizations_per_single_pass_step": state.counters["factorizations"] / state.counters["steps"]})
+        print(f"repeat {rep + 1}/{repeats}: coupled step {1e3 * med:.2f} ms = "
+              f"{reps[-1]['coupled_step_over_solve_pair']:.1f} solve pairs", flush=True)
+    out = {k: statistics.median(r[k] for r in reps) for k in reps[0]}
+    # what a coupled step does, counted (deterministic) in one more, instrumented repeat
+    tb = TransientBearing(bearing, hdi)
+    counts = instrument(tb)
+    records = replay(tb, counts, tb.start(eq.attitude, eq.P), schedule, passes, 0.2, 0.1)
+    del bearing.residual_jacobian
+    dynamic.spla = spla
+    for key in ("residuals", "jacobians", "solve_pairs", "factorizations"):
+        out[f"coupled_{key}_per_step_mean"] = sum(r[key] for r in records) / len(records)
+        out[f"coupled_{key}_per_step_median"] = statistics.median(r[key] for r in records)
+    out.update(grid=list(grid), unknowns=bearing.n_unknowns, static_solve_s=static_time, steps=steps, dt_s=dt,
+               passes=passes, repeats=repeats)
+    return out
 
 
 def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path) -> dict:
@@ -117,7 +163,6 @@ def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path
             series = _series(out / name / "timeseries.csv")
             steps = max(summary["steps"], 1)
             chord = np.diff(series.get("bearing.chord_iterations", np.zeros(2)))
-            factor = np.diff(series.get("bearing.factorizations", np.zeros(2)))
             results[name] = {
                 "status": summary["status"], "error": summary.get("error"), "t_reached_s": summary["t_reached_s"],
                 "wall_time_s": wall, "steps": summary["steps"], "wall_time_per_step_s": wall / steps,
@@ -147,13 +192,15 @@ def _series(path: Path) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     parser.add_argument("--grid", nargs=2, type=int, default=None, help="grid (default: the FMU's default)")
+    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--passes", type=int, default=3, help="coupling passes per communication step")
     parser.add_argument("--cases", nargs="*", default=["I"], help="paper cases for the coupled run (I II III)")
     parser.add_argument("--t-end", type=float, default=5e-3)
     parser.add_argument("--skip-coupled", action="store_true")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_suffix(".json"))
     args = parser.parse_args()
     grid = tuple(args.grid) if args.grid else default_grid()
-    result = {"step_cost": step_cost(grid)}
+    result = {"step_cost": step_cost(grid, args.repeats, args.passes)}
     print(json.dumps(result["step_cost"], indent=1))
     if not args.skip_coupled:
         runs = Path(tempfile.mkdtemp(prefix="bench_reynolds_runs_"))

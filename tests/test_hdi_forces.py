@@ -83,6 +83,11 @@ def test_intermolecular_pressure_formula_zero_crossing_and_floor():
     assert np.all(below == 0) and np.all(dbelow == 0)
     fd = (im.pressure(h * (1 + 1e-7))[0] - im.pressure(h * (1 - 1e-7))[0]) / (2e-7 * h)
     assert np.allclose(dp, fd, rtol=1e-5)
+    # the mask-free path (every spacing above h0, the flying film) and the masked one give the same values
+    mixed = np.concatenate([h, [0.0, 0.5 * h0]])
+    p_mixed, dp_mixed = im.pressure(mixed)
+    assert np.array_equal(p_mixed[:4], p) and np.array_equal(dp_mixed[:4], dp)
+    assert np.array_equal(im.pressure(h, derivative=False)[0], p) and im.pressure(h, derivative=False)[1] is None
 
 
 def test_integrated_loads_of_a_parallel_and_a_pitched_flat_slider():

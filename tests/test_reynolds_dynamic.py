@@ -5,7 +5,9 @@ made on one and the same discretization, so the grid does not enter the toleranc
 """
 from __future__ import annotations
 
+import copy
 import math
+import pickle
 from types import SimpleNamespace
 
 import numpy as np
@@ -222,6 +224,15 @@ def test_state_is_not_changed_by_advance_and_a_repeat_is_bit_identical(flying):
     s1 = tb.advance(s0, Attitude.from_array(a), 1e-6)
     s1b = tb.advance(s0, Attitude.from_array(a), 1e-6)
     assert np.array_equal(s1.P, s1b.P) and np.array_equal(s0.P, eq.P.ravel())
+    # a state is a value: its arrays are read-only, so the FMU's saved copies may share them
+    saved = copy.deepcopy(s1)
+    assert saved.P is s1.P and saved.counters == s1.counters and saved.counters is not s1.counters
+    with pytest.raises(ValueError):
+        s1.P[0] = 2.0
+    restored = copy.deepcopy(pickle.loads(pickle.dumps(s1)))     # a serialized state is frozen again when copied
+    assert not restored.PH.flags.writeable and np.array_equal(restored.PH, s1.PH)
+    s2, s2b = (tb.advance(st, Attitude.from_array(a + 1e-10), 1e-6) for st in (s1, restored))
+    assert np.array_equal(s2.P, s2b.P) and np.array_equal(s2.PH, s2b.PH)
 
 
 def test_continuous_fukui_kaneko_removes_the_jumps_and_stays_within_the_fit():
@@ -233,6 +244,29 @@ def test_continuous_fukui_kaneko_removes_the_jumps_and_stays_within_the_fit():
     assert np.max(np.abs(Q / Q0 - 1)) < 3e-3
     interior = slice(1, -1)
     assert np.allclose(np.gradient(Q, D)[interior], dQ[interior], rtol=2e-3)
+
+
+def test_fast_flow_rate_and_loads_equal_their_direct_forms(flying):
+    """The residual's one-pass continuous Fukui-Kaneko rate q(D) (dynamic._continuous_fk_rate_value) against the
+    piece-by-piece form with masks (_continuous_fk_rate): bit-identical on every piece, blend and boundary, and
+    6 q / D is the model's Q; TransientBearing.loads' air part against loads.integrate of the gauge pressure."""
+    from fmus.airbearing.reynolds import dynamic
+    from fmus.airbearing.reynolds.loads import integrate
+
+    blend_ends = np.array([dynamic._BLEND_LO, dynamic._BLEND_HI])
+    D = np.concatenate([np.geomspace(1e-4, 100, 200001), [5.0, 0.15, 0.01], 5.0 * blend_ends, 0.15 * blend_ends])
+    flow = continuous_flow_factor("fukui-kaneko")
+    q = flow.rate(D)
+    assert np.array_equal(q, dynamic._continuous_fk_rate(D, False)[0])
+    for part in (D > 6, (D > 0.15 * dynamic._BLEND_LO) & (D < 0.3)):   # the top piece only; no D below the blend
+        assert np.array_equal(flow.rate(D[part]), dynamic._continuous_fk_rate(D[part], False)[0])
+    assert np.allclose(6 * q / D, flow(D)[0], rtol=1e-15, atol=0)
+    tb, eq = flying
+    b = tb.bearing
+    state = tb.advance(tb.start(eq.attitude, eq.P), Attitude.from_array(eq.attitude.as_array() + [-1e-9, 2e-6, 0]), 1e-6)
+    gauge = (state.P.reshape(b.shape) - 1.0) * b.conditions.ambient_pressure
+    air = np.array(integrate(gauge, b.area, b.arm_pitch, b.arm_roll)[:3])
+    assert np.allclose(tb.loads(state).air, air, rtol=1e-13, atol=1e-13 * abs(air[0]))
 
 
 def test_lift_off_to_microns_and_crash_back_into_the_disk(flying):

@@ -162,6 +162,65 @@ def test_newton_jacobian_matches_finite_differences_of_residual():
         assert np.linalg.norm(J @ v[b.unknown.ravel()] - fd) < 1e-6 * np.linalg.norm(fd)
 
 
+def _direct_residual_jacobian(b, P, H, H_cell, term):
+    """The finite-volume residual and Jacobian written out half-face by half-face from the module docstring of
+    reynolds.py (Q from the flow factor's model, Gamma = Q P_f H^3, scatters by np.bincount): the reference
+    for the optimized AirBearing.residual_jacobian (face factors kept per spacing, q(D) G, slice divergence)."""
+    f = b.faces
+    pa, pb = P[f.a], P[f.b]
+    pf = 0.5 * (pa + pb)
+    Q, dQ = b.flow_factor(b.D0 * pf * H)
+    Dc = Q * pf * H**3 * f.w_over_d
+    F = f.lam_w * H
+    x = np.abs(F) / Dc
+    A, dA = b._A(x)
+    T = Dc * A + np.maximum(-F, 0.0)
+    J = F * pa + T * (pa - pb)
+    n_all = P.size
+    R = (np.bincount(f.a, weights=J, minlength=n_all) - np.bincount(f.b, weights=J, minlength=n_all)
+         + term.sigma * b.area_nd.ravel() * (term.alpha * H_cell.ravel() * P - term.history.ravel()))
+    cross = (pa - pb) * (A - x * dA) * 0.5 * H**3 * (Q + pf * dQ * b.D0 * H) * f.w_over_d
+    rows, cols = b.number[f.a], b.number[f.b]
+    ok_a, ok_b = rows >= 0, cols >= 0
+    Jm = np.zeros((b.n_unknowns, b.n_unknowns))
+    np.add.at(Jm, (rows[ok_a], rows[ok_a]), (F + T + cross)[ok_a])
+    np.add.at(Jm, (rows[ok_a & ok_b], cols[ok_a & ok_b]), (-T + cross)[ok_a & ok_b])
+    np.add.at(Jm, (cols[ok_b & ok_a], rows[ok_b & ok_a]), -(F + T + cross)[ok_b & ok_a])
+    np.add.at(Jm, (cols[ok_b], cols[ok_b]), -(-T + cross)[ok_b])
+    Jm[np.diag_indices(b.n_unknowns)] += term.sigma * term.alpha * (b.area_nd * H_cell.reshape(b.shape))[b.unknown]
+    return R[b.unknown.ravel()], Jm
+
+
+@pytest.mark.parametrize("slip", ["continuum", "first-order", "second-order", "fukui-kaneko"])
+def test_optimized_residual_and_jacobian_equal_the_direct_half_face_formula(slip):
+    """AirBearing.residual_jacobian (face factors shared per spacing, q(D) G = Q P_f H^3 w/d, the divergence by
+    slices of the face layout) against the half-face formula written out directly (_direct_residual_jacobian), to
+    rounding: every slip model, both convection schemes, steady and with a time term, a flying attitude and one
+    with half-faces near the film floor (FilmBearing, continuous Fukui-Kaneko, whose D spans every piece)."""
+    from fmus.airbearing.reynolds.dynamic import FilmBearing
+
+    design = load_design()
+    rng = np.random.default_rng(3)
+    cases = [(AirBearing(design, OperatingConditions(), grid=(31, 25), slip=slip, scheme=scheme), att)
+             for scheme in ("exponential", "power-law")
+             for att in (Attitude(11e-9, 105e-6, -3e-6), Attitude(3e-9, 150e-6, 8e-6))]
+    cases.append((FilmBearing(design, OperatingConditions(), grid=(31, 25), slip=slip), Attitude(-1e-9, 200e-6, 20e-6)))
+    for b, att in cases:
+        Hf, Hc, _ = b.spacing_fields(att)
+        P = 1.0 + 3.0 * rng.random(b.shape[0] * b.shape[1])
+        for term in (TimeTerm(b.sigma, 0.0, np.zeros(b.shape)), TimeTerm(b.sigma, 3.0, rng.random(b.shape))):
+            R0, J0 = _direct_residual_jacobian(b, P, Hf, Hc, term)
+            R, J = b.residual_jacobian(P, Hf, Hc, term)
+            R_film, _ = b.residual_jacobian(P, b.face_film(Hf), Hc, term, jacobian=False)
+            scale = np.abs(R0).max()
+            assert np.abs(R - R0).max() <= 1e-13 * scale
+            assert np.abs(R_film - R0).max() <= 1e-13 * scale       # the residual alone: q(D) G, A(x) alone
+            assert np.abs(J.toarray() - J0).max() <= 1e-13 * np.abs(J0).max()
+        R_steady, _ = b.residual_jacobian(P, Hf, Hc, None, jacobian=False)
+        assert np.abs(R_steady - _direct_residual_jacobian(b, P, Hf, Hc, TimeTerm(b.sigma, 0.0, np.zeros(b.shape)))[0]
+                      ).max() <= 1e-13 * np.abs(R_steady).max()
+
+
 def _flying_height(grid, slip="fukui-kaneko"):
     return solve_static_attitude(load_design(), OperatingConditions(), GRAM_LOAD, grid=grid, slip=slip,
                                  stiffness=False, tol=1e-8).attitude.flying_height

@@ -112,7 +112,6 @@ import scipy.sparse.linalg as spla
 
 from .flow_factor import FUKUI_KANEKO_FIT, FlowFactor, get_flow_factor, poiseuille_flow_rate
 from .hdi import HdiLoads, HdiModel, SubCells
-from .loads import integrate
 from .reynolds import AirBearing, ConvergenceError, TimeTerm
 from .spacing import Attitude, corner_arms
 from .static import StaticSolver
@@ -135,14 +134,12 @@ def _fk_piece(coef, D):
     return a * D + b + c / D + e / D**2, a - c / D**2 - 2.0 * e / D**3
 
 
-def _continuous_fukui_kaneko(D, derivative=True):
-    """Fukui-Kaneko Q with the fit's jumps at D = 5 and 0.15 (0.14 % and 0.27 % of Q_P) blended out.
+def _continuous_fk_rate(D, derivative=True):
+    """Fukui-Kaneko Poiseuille flow rate q(D) with the fit's jumps at D = 5 and 0.15 blended out, and dq/dD.
 
-    Within |ln(D / D_b)| < FK_BLEND / 2 of a piece boundary D_b, Q_P = (1 - w) Q_lower + w Q_upper
+    Within |ln(D / D_b)| < FK_BLEND / 2 of a piece boundary D_b, q = (1 - w) q_lower + w q_upper
     with the smoothstep weight w = 3s^2 - 2s^3 of s = ln(D/D_b)/FK_BLEND + 1/2; elsewhere it is
-    flow_factor.poiseuille_flow_rate. A discontinuous residual stalls Newton's method when a face's
-    D sits on a boundary (seen in coupled shock runs), so the transient bearing uses this form.
-    Returns (Q, dQ/dD), dQ/dD None unless ``derivative``.
+    flow_factor.poiseuille_flow_rate. dq/dD is None unless ``derivative``.
     """
     q, dq = poiseuille_flow_rate(D, derivative)
     for (bound, upper), (_, lower) in zip(FUKUI_KANEKO_FIT[:-1], FUKUI_KANEKO_FIT[1:]):
@@ -150,14 +147,67 @@ def _continuous_fukui_kaneko(D, derivative=True):
         if not m.size:
             continue
         d = D[m]
-        sm = np.log(d / bound) / FK_BLEND + 0.5
-        w = sm * sm * (3.0 - 2.0 * sm)
-        qu, dqu = _fk_piece(upper, d)
-        ql, dql = _fk_piece(lower, d)
-        q[m] = (1.0 - w) * ql + w * qu
+        q[m], dqm = _fk_blend(bound, upper, lower, d, derivative)
         if derivative:
-            dw = 6.0 * sm * (1.0 - sm) / (FK_BLEND * d)
-            dq[m] = (1.0 - w) * dql + w * dqu + dw * (qu - ql)
+            dq[m] = dqm
+    return q, dq
+
+
+def _fk_blend(bound, upper, lower, d, derivative=True):
+    """(q, dq/dD or None) of the smoothstep blend of the pieces ``lower`` and ``upper`` at ``bound`` (_continuous_fk_rate)."""
+    sm = np.log(d / bound) / FK_BLEND + 0.5
+    w = sm * sm * (3.0 - 2.0 * sm)
+    qu, dqu = _fk_piece(upper, d)
+    ql, dql = _fk_piece(lower, d)
+    if not derivative:
+        return (1.0 - w) * ql + w * qu, None
+    dw = 6.0 * sm * (1.0 - sm) / (FK_BLEND * d)
+    return (1.0 - w) * ql + w * qu, (1.0 - w) * dql + w * dqu + dw * (qu - ql)
+
+
+_FK_TOP, _FK_MID, _FK_LOW = FUKUI_KANEKO_FIT[0][1], FUKUI_KANEKO_FIT[1][1], FUKUI_KANEKO_FIT[2][1]
+_FK_TOP_BOUND, _FK_MID_BOUND = FUKUI_KANEKO_FIT[0][0], FUKUI_KANEKO_FIT[1][0]
+
+
+def _continuous_fk_rate_value(D):
+    """q(D) of _continuous_fk_rate alone, piece by piece on the faces each piece needs (most faces of a
+    flying film lie on the top piece, D > 5): the same floating-point operations per face, so the same values."""
+    D = np.asarray(D, float)
+    r = 1.0 / D
+    a, b, c, e = _FK_TOP
+    q = a * D                # a D + b + r (c + e r), evaluated in place in the same order
+    q += b
+    t = e * r
+    t += c
+    t *= r
+    q += t
+    below = np.flatnonzero(D < _FK_TOP_BOUND * _BLEND_HI)
+    if below.size:
+        d, rb = D[below], r[below]
+        a, b, c, e = _FK_MID
+        qb = a * d + b + rb * (c + e * rb)
+        band = np.flatnonzero(d > _FK_TOP_BOUND * _BLEND_LO)
+        if band.size:    # the blend at D = 5
+            qb[band] = _fk_blend(_FK_TOP_BOUND, _FK_TOP, _FK_MID, d[band], False)[0]
+        low = np.flatnonzero(d < _FK_MID_BOUND * _BLEND_HI)
+        if low.size:     # the blend at D = 0.15 (all of them, usually) and the lowest pieces
+            dl = d[low]
+            if dl.min() > _FK_MID_BOUND * _BLEND_LO:
+                qb[low] = _fk_blend(_FK_MID_BOUND, _FK_MID, _FK_LOW, dl, False)[0]
+            else:
+                qb[low] = _continuous_fk_rate(dl, False)[0]
+        q[below] = qb
+    return q
+
+
+def _continuous_fukui_kaneko(D, derivative=True):
+    """Fukui-Kaneko Q = 6 q / D with q of _continuous_fk_rate (the fit's jumps blended out), and dQ/dD.
+
+    A discontinuous residual stalls Newton's method when a face's D sits on a piece boundary (seen in
+    coupled shock runs), so the transient bearing uses this form. Returns (Q, dQ/dD), dQ/dD None
+    unless ``derivative``.
+    """
+    q, dq = _continuous_fk_rate(D, derivative)
     Q = 6.0 * q / D
     return Q, (6.0 * dq / D - Q / D if derivative else None)
 
@@ -168,7 +218,8 @@ def continuous_flow_factor(name: str | FlowFactor) -> FlowFactor:
     if ff.name != "fukui-kaneko":
         return ff
     return FlowFactor("fukui-kaneko", _continuous_fukui_kaneko,
-                      ff.reference + "; piece ends blended over 5 % of ln D (hddshock dynamic.py)")
+                      ff.reference + "; piece ends blended over 5 % of ln D (hddshock dynamic.py)",
+                      _continuous_fk_rate_value)
 
 
 class FilmBearing(AirBearing):
@@ -190,10 +241,15 @@ class FilmBearing(AirBearing):
         self._cell_sens = [cells.cell_average(v) / self.h_m for v in cells.samples.sensitivities()]
         self._lowest_static = float(min(cells.samples.static.min(), self.faces.surf.static.min()))
         self._corner_arms = corner_arms(self.design)
+        self._face_sens = None
+
+    def _lowest(self, a: np.ndarray) -> float:
+        """A lower bound of the spacing (m) of every face and sub-cell sample at the attitude a."""
+        return self._lowest_static + float(np.min((self._corner_arms * a).sum(axis=1)))
 
     def spacing_fields(self, attitude: Attitude):
         a = attitude.as_array()
-        lowest = self._lowest_static + float(np.min((self._corner_arms * a).sum(axis=1)))
+        lowest = self._lowest(a)
         hf = self.faces.surf.spacing(attitude)
         if lowest > self.min_film:   # no sample can reach the floor: the cell average is linear in the attitude
             sens = self._cell_sens
@@ -206,6 +262,12 @@ class FilmBearing(AirBearing):
 
     def film_sensitivities(self, attitude: Attitude):
         """d(H_face, H_cell)/d(h, pitch, roll): lists of 3 arrays (1/m, 1/rad), zero where floored."""
+        if self._lowest(attitude.as_array()) > self.min_film:   # nothing floored: the constant sensitivities
+            if self._face_sens is None:
+                self._face_sens = [s / self.h_m for s in self.faces.surf.sensitivities()]
+                for sens in self._face_sens + self._cell_sens:   # shared by every caller: read-only
+                    sens.flags.writeable = False
+            return list(self._face_sens), [c.reshape(self.shape) for c in self._cell_sens]
         f_on = self.faces.surf.spacing(attitude) > self.min_film
         q_on = self.cells.samples.spacing(attitude) > self.min_film
         face = [s * f_on / self.h_m for s in self.faces.surf.sensitivities()]
@@ -274,17 +336,25 @@ def _extrapolation_weights(h: float, h1: float, h2: float) -> tuple[float, float
             h * (h + h1) / (h2 * (h1 + h2)))
 
 
-def _copy_arrays(obj, memo):
-    """Deep copy of a frozen dataclass of arrays, numbers and flat dicts (fast path for FMU states)."""
-    out = {}
+def _freeze_arrays(obj) -> None:
+    """Make the arrays of a state read-only: a state is a value, never changed after it is made."""
     for name in obj.__dataclass_fields__:
         value = getattr(obj, name)
         if isinstance(value, np.ndarray):
-            value = value.copy()
-        elif isinstance(value, dict):
+            value.flags.writeable = False
+
+
+def _share_arrays(obj, memo):
+    """The deep copy of a frozen dataclass whose arrays are read-only (_freeze_arrays): arrays and nested
+    states are shared, flat dicts copied. Saving an FMU state then copies no arrays, and a restored one
+    cannot be changed through the running instance (every step makes new arrays)."""
+    out = {}
+    for name in obj.__dataclass_fields__:
+        value = getattr(obj, name)
+        if isinstance(value, dict):
             value = dict(value)
-        elif hasattr(value, "__dataclass_fields__"):
-            value = value.__deepcopy__(memo)
+        elif isinstance(value, np.ndarray) and value.flags.writeable:   # unpickled: not frozen yet
+            value = value.copy()
         out[name] = value
     return type(obj)(**out)
 
@@ -319,12 +389,15 @@ class JacobianPoint:
     attitude: np.ndarray
     alpha: float
 
-    __deepcopy__ = _copy_arrays
+    __deepcopy__ = _share_arrays
+
+    def __post_init__(self):
+        _freeze_arrays(self)
 
 
 @dataclass(frozen=True)
 class TransientState:
-    """Everything a step depends on (deep-copied by the FMU for rollback); flat nodal arrays."""
+    """Everything a step depends on; flat nodal arrays, read-only (a value: copies for rollback share them)."""
 
     time: float
     attitude: np.ndarray         # (h, pitch, roll) at ``time``
@@ -345,7 +418,10 @@ class TransientState:
                                                      "factorizations": 0, "last_substeps": 0,
                                                      "bisections": 0})
 
-    __deepcopy__ = _copy_arrays
+    __deepcopy__ = _share_arrays
+
+    def __post_init__(self):
+        _freeze_arrays(self)
 
 
 @dataclass(frozen=True)
@@ -374,6 +450,8 @@ class TransientBearing:
         self._token = uuid.uuid4().hex      # a state restored from another instance never hits this cache by mistake
         self._next_key = 1
         self._corner_arms = bearing._corner_arms
+        self._pa_area = (bearing.area * bearing.conditions.ambient_pressure).ravel()
+        self._arm_pitch, self._arm_roll = bearing.arm_pitch.ravel(), bearing.arm_roll.ravel()
         # an anchored point per sub-step of a communication step, shared by its coupling passes, plus the
         # iterate points those passes make
         self._cache_size = settings.cached_factorizations + (settings.max_substeps
@@ -437,6 +515,7 @@ class TransientBearing:
         b, cfg = self.bearing, self.settings
         att = Attitude.from_array(a_end)
         Hf, Hc, h_node = b.spacing_fields(att)
+        Hf = b.face_film(Hf)
         dtau = self.omega * dt
         counters = dict(s.counters)
         if order == 2 and s.dt_last > 0 and dt > cfg.max_step_ratio * s.dt_last:
@@ -606,9 +685,7 @@ class TransientBearing:
         n_all = jac.P.size
         S = np.zeros((3, n_all))
         for k in range(3):
-            g = dJdH * face_sens[k]
-            dR = (np.bincount(b.faces.a, weights=g, minlength=n_all)
-                  - np.bincount(b.faces.b, weights=g, minlength=n_all)
+            dR = (b.divergence(dJdH * face_sens[k]).ravel()
                   + b.sigma * jac.alpha * b.area_nd.ravel() * jac.P * cell_sens[k].ravel())
             S[k, self._mask] = lu.solve(-dR[self._mask])
         self._lus[jac.key] = (lu, S)
@@ -629,9 +706,8 @@ class TransientBearing:
         """Air + contact + intermolecular load at the state."""
         b = self.bearing
         att = Attitude.from_array(state.attitude)
-        gauge = (state.P.reshape(b.shape) - 1.0) * b.conditions.ambient_pressure
-        F, Mp, Mr, _, _ = integrate(gauge, b.area, b.arm_pitch, b.arm_roll)
-        air = np.array([F, Mp, Mr])
+        dF = (state.P - 1.0) * self._pa_area      # loads.integrate's (F, Mp, Mr) without its F+ / F- split
+        air = np.array([dF.sum(), (dF * self._arm_pitch).sum(), (dF * self._arm_roll).sum()])
         hdi = self.hdi.loads(att, stiffness=stiffness)
         return TransientLoads(air + hdi.total, air, hdi, state.min_clearance,
                               float(state.P.max() * b.conditions.ambient_pressure))
@@ -651,9 +727,7 @@ class TransientBearing:
         C = np.empty((3, 3))
         scale = b.sigma / self.omega
         for k in range(3):
-            g = dJdH * face_sens[k]
-            dR = (np.bincount(b.faces.a, weights=g, minlength=n_all)
-                  - np.bincount(b.faces.b, weights=g, minlength=n_all))[self._mask]
+            dR = b.divergence(dJdH * face_sens[k]).ravel()[self._mask]
             dP = np.zeros(n_all)
             dP[self._mask] = lu.solve(-dR)
             K[:, k] = -b.load_sensitivity(dP.reshape(b.shape))

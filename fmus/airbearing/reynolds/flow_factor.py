@@ -92,11 +92,17 @@ def _fukui_kaneko(D, derivative=True):
 
 @dataclass(frozen=True)
 class FlowFactor:
-    """A named flow-factor model: ``model(D, derivative) -> (Q, dQ/dD or None)`` on arrays."""
+    """A named flow-factor model: ``model(D, derivative) -> (Q, dQ/dD or None)`` on arrays.
+
+    ``rate`` (optional) gives the Poiseuille flow rate q(D) = D Q(D) / 6 alone, without the
+    derivative: the residual then writes Q P H^3 = 6 q H^2 / D_0 (P cancels) and saves the
+    division by D (reynolds.AirBearing.residual_jacobian).
+    """
 
     name: str
     model: Callable[[np.ndarray], tuple[np.ndarray, np.ndarray]]
     reference: str
+    rate: Callable[[np.ndarray], np.ndarray] | None = None
 
     def __call__(self, D, derivative: bool = True):
         return self.model(np.asarray(D, float), derivative)
@@ -106,7 +112,8 @@ FLOW_FACTORS = {
     "continuum": FlowFactor("continuum", _continuum, "no slip (Q = 1)"),
     "first-order": FlowFactor("first-order", _first_order, "Burgdorfer (1959), Q = 1 + 6 Kn"),
     "second-order": FlowFactor("second-order", _second_order, "Hsia and Domoto (1983), Q = 1 + 6 Kn + 6 Kn^2"),
-    "fukui-kaneko": FlowFactor("fukui-kaneko", _fukui_kaneko, "Fukui and Kaneko (1988, 1990), linearized Boltzmann"),
+    "fukui-kaneko": FlowFactor("fukui-kaneko", _fukui_kaneko, "Fukui and Kaneko (1988, 1990), linearized Boltzmann",
+                               lambda D: poiseuille_flow_rate(D, False)[0]),
 }
 _ALIASES = {"fk": "fukui-kaneko", "first": "first-order", "second": "second-order", "1st": "first-order",
             "2nd": "second-order", "no-slip": "continuum"}

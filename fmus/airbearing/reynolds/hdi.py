@@ -171,18 +171,26 @@ class Intermolecular:
         """h_0 where p_im = 0 (m)."""
         return (2.0 * self.B / (15.0 * self.A)) ** (1.0 / 6.0) if self.A > 0 else 0.0
 
-    def pressure(self, h: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """(p_im, dp_im/dh) at spacings h (m); zero at and below h_0."""
+    def pressure(self, h: np.ndarray, derivative: bool = True) -> tuple[np.ndarray, np.ndarray | None]:
+        """(p_im, dp_im/dh) at spacings h (m); zero at and below h_0; dp_im/dh None unless ``derivative``."""
         h = np.asarray(h, float)
-        on = h > max(self.zero_force_spacing, 1e-12)
+        floor = max(self.zero_force_spacing, 1e-12)
+        if h.size and h.min() > floor:   # the flying film: every sample attracts, no masks
+            h3 = h * h * h
+            h9 = h3 * h3 * h3
+            p = (-self.A / (6.0 * math.pi)) / h3 + (self.B / (45.0 * math.pi)) / h9
+            dp = (self.A / (2.0 * math.pi)) / (h3 * h) - (self.B / (5.0 * math.pi)) / (h9 * h) if derivative else None
+            return p, dp
+        on = h > floor
         p = np.zeros(h.shape)
-        dp = np.zeros(h.shape)
+        dp = np.zeros(h.shape) if derivative else None
         if np.any(on):
             hh = h[on]
-            h3 = hh**3
-            h9 = h3**3
-            p[on] = -self.A / (6.0 * math.pi * h3) + self.B / (45.0 * math.pi * h9)
-            dp[on] = self.A / (2.0 * math.pi * h3 * hh) - self.B / (5.0 * math.pi * h9 * hh)
+            h3 = hh * hh * hh
+            h9 = h3 * h3 * h3
+            p[on] = (-self.A / (6.0 * math.pi)) / h3 + (self.B / (45.0 * math.pi)) / h9
+            if derivative:
+                dp[on] = (self.A / (2.0 * math.pi)) / (h3 * hh) - (self.B / (5.0 * math.pi)) / (h9 * hh)
         return p, dp
 
 
@@ -262,6 +270,7 @@ class HdiModel:
         self._near = SurfaceSamples(design, allc.x[near], allc.y[near])
         self._near_area = cells.area[near]
         self._arms = np.stack(self._near.sensitivities())            # (3, n): 1, L - x, y - W/2
+        self._arms_area = self._arms * self._near_area                # (3, n): the load weights of a pressure
         # recessed sub-cells reach the disk only at large tilts (a corner landing after a lift-off):
         # they join when a lower bound of their spacing, the lowest recess plus the attitude's plane at
         # the slider's lowest corner, falls below the cutoff
@@ -284,24 +293,27 @@ class HdiModel:
         return float(self.cells.nodes.spacing(attitude).min())
 
     def _samples(self, attitude: Attitude):
-        """(spacing, arms, area) of the sub-cells that can reach the disk at ``attitude``."""
+        """(spacing, arms, area, arms * area) of the sub-cells that can reach the disk at ``attitude``."""
         h = self._near.spacing(attitude)
-        plane = float(np.min(self._corner_arms @ attitude.as_array()))
+        a = attitude.as_array()
+        plane = min(float(c[0] * a[0] + c[1] * a[1] + c[2] * a[2]) for c in self._corner_arms)
         if self._far_lowest + plane >= self.depth_cutoff:
-            return h, self._arms, self._near_area
+            return h, self._arms, self._near_area, self._arms_area
         hf = self._far.spacing(attitude)
         reach = np.flatnonzero(hf < self.depth_cutoff)
-        return (np.concatenate([h, hf[reach]]), np.concatenate([self._arms, self._far_arms[:, reach]], axis=1),
-                np.concatenate([self._near_area, self._far_area[reach]]))
+        arms = np.concatenate([self._arms, self._far_arms[:, reach]], axis=1)
+        area = np.concatenate([self._near_area, self._far_area[reach]])
+        return np.concatenate([h, hf[reach]]), arms, area, arms * area
 
     def loads(self, attitude: Attitude, stiffness: bool = False) -> HdiLoads:
         """Contact and intermolecular loads at ``attitude``; their 3x3 stiffness when asked."""
-        h, arms, area = self._samples(attitude)
+        h, arms, area, arms_area = self._samples(attitude)
         contact = np.zeros(3)
         friction = area_c = 0.0
         K = np.zeros((3, 3))
-        touching = np.flatnonzero(h < self.contact.onset)
-        if touching.size:
+        # no sample below the contact onset (offset + 8 sigma, where p_c is exactly 0): no contact sums
+        touching = np.flatnonzero(h < self.contact.onset) if h.size and h.min() < self.contact.onset else ()
+        if len(touching):
             pc, dpc = self.contact.pressure(h[touching])
             w = pc * area[touching]
             contact = (arms[:, touching] * w).sum(axis=1)
@@ -310,8 +322,8 @@ class HdiModel:
             if stiffness:
                 a = arms[:, touching]
                 K -= np.einsum("in,jn,n->ij", a, a, dpc * area[touching])
-        pim, dpim = self.intermolecular.pressure(h)
-        inter = (arms * (pim * area)).sum(axis=1)
+        pim, dpim = self.intermolecular.pressure(h, derivative=stiffness)
+        inter = (arms_area * pim).sum(axis=1)
         if stiffness:
             K -= np.einsum("in,jn,n->ij", arms, arms, dpim * area)
         return HdiLoads(contact, inter, friction, area_c, K)
@@ -323,16 +335,19 @@ class HdiModel:
         Spacings below ``film_floor`` (contact) are raised to it, as in the Reynolds film.
         """
         d, cells = self.design, self.cells
-        h = np.maximum(cells.samples.spacing(attitude), film_floor)
-        if self._velocity_for != conditions:   # the disk velocity at the sub-cells, kept per conditions
-            self._velocity = conditions.disk_velocity(cells.samples.x, cells.samples.y, d.length, d.width)
+        h = cells.samples.spacing(attitude)
+        if h.min() < film_floor:
+            h = np.maximum(h, film_floor)
+        if self._velocity_for != conditions:   # the disk velocity times the sub-cell area, kept per conditions
+            ux, uy = conditions.disk_velocity(cells.samples.x, cells.samples.y, d.length, d.width)
+            self._velocity = (ux * cells.area, uy * cells.area)
             self._velocity_for = conditions
-        ux, uy = self._velocity
-        p_node = pressure.ravel()[cells.owner]
+        ux_area, uy_area = self._velocity
+        p = np.asarray(pressure, float)
         pa = conditions.ambient_pressure
-        lam = conditions.mean_free_path * pa / np.maximum(p_node, 1e-3 * pa)
-        couette = conditions.viscosity / (h + 2.0 * lam)
-        gx, gy = np.gradient(np.asarray(pressure, float).reshape(cells.shape), cells.x, cells.y)
-        tx = couette * ux - 0.5 * h * gx.ravel()[cells.owner]
-        ty = couette * uy - 0.5 * h * gy.ravel()[cells.owner]
-        return np.array([float((tx * cells.area).sum()), float((ty * cells.area).sum())])
+        two_lam = (2.0 * conditions.mean_free_path * pa) / np.maximum(p.ravel(), 1e-3 * pa)   # 2 lambda per node
+        couette = conditions.viscosity / (h + two_lam[cells.owner])
+        gx, gy = np.gradient(p.reshape(cells.shape), cells.x, cells.y)
+        h_area = np.bincount(cells.owner, weights=h * cells.area, minlength=cells.node_area.size)   # int h dA per cell
+        return np.array([float((couette * ux_area).sum()) - 0.5 * float((h_area * gx.ravel()).sum()),
+                         float((couette * uy_area).sum()) - 0.5 * float((h_area * gy.ravel()).sum())])

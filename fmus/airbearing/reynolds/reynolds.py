@@ -24,8 +24,10 @@ scheme stays monotone; where diffusion dominates it is the central difference.
 Newton's method on the residual R_a = sum of outflows (+ time term), with the analytic Jacobian
 (including the derivatives of Q and of A through Gamma), a sparse LU factorization (SuperLU) per
 iteration, positivity-preserving damping and a backtracking line search. The sparsity pattern and
-the scatter maps are built once per grid; the last factorization is kept (``factorization``) so
-linear solves at a converged state (sensitivities, damping, a transient step) reuse it.
+the scatter maps are built once per grid, the spacing-only half-face factors once per spacing
+(FaceFilm), and the net outflow of the nodes is summed by slices of the half-face layout; the
+last factorization is kept (``factorization``) so linear solves at a converged state
+(sensitivities, damping, a transient step) reuse it.
 """
 from __future__ import annotations
 
@@ -67,6 +69,13 @@ def _scheme_exponential(x, derivative=True):
     return a, da
 
 
+def _scheme_exponential_value(x):
+    """A(x) = x/(e^x - 1) alone: one expm1 and one division when every x lies in [1e-5, 700] (the usual case)."""
+    if x.size and x.min() >= 1e-5 and x.max() <= 700.0:
+        return x / np.expm1(x)
+    return _scheme_exponential(x, False)[0]
+
+
 def _scheme_power_law(x, derivative=True):
     """A(x) = max(0, (1 - 0.1 x)^5) and A'(x) (None unless ``derivative``), x >= 0."""
     t = np.maximum(0.0, 1.0 - 0.1 * x)
@@ -74,6 +83,7 @@ def _scheme_power_law(x, derivative=True):
 
 
 _SCHEME_FUNCS = {"exponential": _scheme_exponential, "power-law": _scheme_power_law}
+_SCHEME_VALUES = {"exponential": _scheme_exponential_value, "power-law": lambda x: _scheme_power_law(x, False)[0]}
 
 
 @dataclass
@@ -114,6 +124,24 @@ class PressureSolution:
         return self.H * self.h_m
 
 
+@dataclass(frozen=True)
+class FaceFilm:
+    """The half-face factors of one film spacing H, shared by every residual at that spacing.
+
+    F = Lambda_n w H (convection), |F|, max(-F, 0), D_0 H (D = D_0 P_f H), H^3 w/d, and, for a flow
+    factor with a ``rate`` q(D) = D Q / 6, G = 6 H^2 (w/d) / D_0, so that Gamma w/d = Q P_f H^3 w/d = q G.
+    Built by AirBearing.face_film once per spacing (a time step's sub-step), not once per residual.
+    """
+
+    H: np.ndarray
+    F: np.ndarray
+    abs_F: np.ndarray
+    neg_F: np.ndarray
+    D0H: np.ndarray
+    H3wd: np.ndarray | None      # for a flow factor without ``rate`` (None otherwise)
+    G: np.ndarray | None
+
+
 @dataclass
 class _Faces:
     a: np.ndarray          # node index (flattened, i * ny + j) on the minus side
@@ -141,12 +169,15 @@ class AirBearing:
         self.flow_factor = get_flow_factor(slip)
         self.scheme = scheme
         self._A = _SCHEME_FUNCS[scheme]
+        self._A_value = _SCHEME_VALUES[scheme]
+        self._abs_lam_w = self._neg_lam_w = self._G_factor = None   # face_film's grid factors, made on first use
         self.h_m = h_m
         self.grid = grid if isinstance(grid, Grid) else build_grid(design, *grid, refinement=refinement)
         self.D0 = conditions.inverse_knudsen_scale(h_m)
         self.sigma = conditions.squeeze_number(design.length, h_m)
         self._build_geometry()
         self._build_pattern()
+        self._check_face_layout()
         self.last_solution: PressureSolution | None = None
         self._lu = None
         self._lu_solution: PressureSolution | None = None
@@ -239,6 +270,58 @@ class AirBearing:
         counts = np.bincount((uniq // n).astype(int), minlength=n)
         self._indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
 
+    def _check_face_layout(self) -> None:
+        """The half-face order divergence relies on (x half-faces (i, m, s) from node (i, m + s) to
+        (i + 1, m + s), then y half-faces (m, j, s) from (m + s, j) to (m + s, j + 1), C order)."""
+        nx, ny = self.shape
+        idx = np.arange(nx * ny).reshape(nx, ny)
+        I, M, S = np.meshgrid(np.arange(nx - 1), np.arange(ny - 1), np.arange(2), indexing="ij")
+        xa, xb = idx[I, M + S].ravel(), idx[I + 1, M + S].ravel()
+        ya, yb = idx[I + S, M].ravel(), idx[I + S, M + 1].ravel()
+        if not (np.array_equal(self.faces.a, np.concatenate([xa, ya]))
+                and np.array_equal(self.faces.b, np.concatenate([xb, yb]))):
+            raise RuntimeError("half-face order differs from the one AirBearing.divergence assumes")
+        self._n_xfaces = xa.size
+
+    def divergence(self, J: np.ndarray) -> np.ndarray:
+        """Net outflow of the half-face fluxes J at every node (nx, ny): the sum over the faces of J (out of
+        the face's minus node) and -J (into its plus node), by slices of the face layout instead of scatters."""
+        nx, ny = self.shape
+        n1 = self._n_xfaces
+        Jx = J[:n1].reshape(nx - 1, ny - 1, 2)
+        Jy = J[n1:].reshape(nx - 1, ny - 1, 2)
+        out = np.zeros((nx, ny))
+        gx = np.empty((nx - 1, ny))          # full x-faces: node (i, j) to (i + 1, j), both halves
+        gx[:, :-1] = Jx[:, :, 0]
+        gx[:, -1] = 0.0
+        gx[:, 1:] += Jx[:, :, 1]
+        out[:-1] += gx
+        out[1:] -= gx
+        gy = np.empty((nx, ny - 1))          # full y-faces: node (i, j) to (i, j + 1)
+        gy[:-1] = Jy[:, :, 0]
+        gy[-1] = 0.0
+        gy[1:] += Jy[:, :, 1]
+        out[:, :-1] += gy
+        out[:, 1:] -= gy
+        return out
+
+    def face_film(self, H_face: np.ndarray) -> FaceFilm:
+        """The half-face factors of the film spacing H_face (FaceFilm) for residual_jacobian.
+
+        |F| = |Lambda_n w| H and max(-F, 0) = max(-Lambda_n w, 0) H exactly (H > 0), from factors of the grid.
+        """
+        f = self.faces
+        H = np.asarray(H_face, float)
+        if self._abs_lam_w is None:
+            self._abs_lam_w, self._neg_lam_w = np.abs(f.lam_w), np.maximum(-f.lam_w, 0.0)
+            self._G_factor = (6.0 / self.D0) * f.w_over_d
+        HH = H * H
+        if self.flow_factor.rate is not None:
+            G, H3wd = HH * self._G_factor, None
+        else:
+            G, H3wd = None, HH * H * f.w_over_d
+        return FaceFilm(H, f.lam_w * H, self._abs_lam_w * H, self._neg_lam_w * H, self.D0 * H, H3wd, G)
+
     # ------------------------------------------------------------------ spacing
     def spacing_fields(self, attitude: Attitude):
         """(H at half-faces, cell-average H on nodes, nodal clearance h in m) for an attitude."""
@@ -256,41 +339,59 @@ class AirBearing:
         return hf / self.h_m, H_cell, hn
 
     # ------------------------------------------------------------------ residual
-    def residual_jacobian(self, P: np.ndarray, H_face: np.ndarray, H_cell: np.ndarray,
+    def residual_jacobian(self, P: np.ndarray, H_face, H_cell: np.ndarray,
                           time_term: TimeTerm | None = None, jacobian: bool = True):
-        """Residual on the unknown nodes and the CSC Jacobian dR/dP there (P over all nodes, flat)."""
+        """Residual on the unknown nodes and the CSC Jacobian dR/dP there (P over all nodes, flat).
+
+        ``H_face`` is the half-face spacing, or its FaceFilm (face_film) when several residuals share
+        one spacing. The fluxes are those of the module docstring; without the Jacobian and with a
+        flow factor that has a ``rate`` q(D), Gamma w/d = q(D_0 P_f H) G (FaceFilm.G), equal to
+        Q P_f H^3 w/d to rounding. The net outflow of each node is summed by slices of the half-face
+        layout (divergence), not by scatters.
+        """
         f = self.faces
-        pa, pb = P[f.a], P[f.b]
+        film = H_face if isinstance(H_face, FaceFilm) else self.face_film(H_face)
+        pa, pb = P.take(f.a), P.take(f.b)
         pf = 0.5 * (pa + pb)
-        H = H_face
-        Dk = self.D0 * pf * H
-        Q, dQ = self.flow_factor(Dk, jacobian)
-        H3 = H**3
-        gamma = Q * pf * H3
-        Dc = gamma * f.w_over_d
-        F = f.lam_w * H
-        xpe = np.abs(F) / Dc
-        A, dA = self._A(xpe, jacobian)
-        T = Dc * A + np.maximum(-F, 0.0)
+        Dk = film.D0H * pf
+        rate = self.flow_factor.rate
+        if jacobian:             # Q and dQ/dD, A and dA/dx once, for the fluxes and their derivatives
+            Q, dQ = self.flow_factor(Dk, True)
+            H3 = film.H**3
+            Dc = Q * pf * H3 * f.w_over_d
+        elif rate is not None:
+            Dc = rate(Dk) * film.G
+        else:
+            Dc = self.flow_factor(Dk, False)[0] * pf * film.H3wd
+        xpe = film.abs_F / Dc
+        if jacobian:
+            A, dA = self._A(xpe, True)
+        else:
+            A = self._A_value(xpe)
+        T = Dc * A
+        T += film.neg_F
         diff = pa - pb
-        J = F * pa + T * diff
-        n_all = P.size
-        R_all = np.bincount(f.a, weights=J, minlength=n_all) - np.bincount(f.b, weights=J, minlength=n_all)
+        J = film.F * pa          # F phi_a + T (phi_a - phi_b), in place
+        J += T * diff
+        R2 = self.divergence(J)[1:-1, 1:-1]
         if time_term is not None:
-            R_all += time_term.sigma * self.area_nd.ravel() * (time_term.alpha * H_cell.ravel() * P
-                                                             - time_term.history.ravel())
-        R = R_all[self.unknown.ravel()]
+            shape = self.shape
+            Pi = P.reshape(shape)[1:-1, 1:-1]
+            Hi = np.asarray(H_cell).reshape(shape)[1:-1, 1:-1]
+            hist = np.asarray(time_term.history).reshape(shape)[1:-1, 1:-1]
+            R2 = R2 + time_term.sigma * self.area_nd[1:-1, 1:-1] * (time_term.alpha * Hi * Pi - hist)
+        R = R2.ravel()
         if not jacobian:
             return R, None
         dT_dD = A - xpe * dA
-        dgamma = H3 * (Q + pf * dQ * self.D0 * H)
+        dgamma = H3 * (Q + pf * dQ * film.D0H)
         dD_half = 0.5 * dgamma * f.w_over_d
         cross = diff * dT_dD * dD_half
-        jaa = F + T + cross
+        jaa = film.F + T + cross
         jab = -T + cross
         diag = np.zeros(self.n_unknowns)
         if time_term is not None:
-            diag = time_term.sigma * time_term.alpha * (self.area_nd * H_cell)[self.unknown]
+            diag = time_term.sigma * time_term.alpha * (self.area_nd * H_cell.reshape(self.shape))[self.unknown]
         vals = np.concatenate([jaa, jab, -jaa, -jab, diag])
         data = np.bincount(self._slot[self._valid], weights=vals[self._valid], minlength=self._nnz)
         Jm = sp.csc_matrix((data, self._indices, self._indptr), shape=(self.n_unknowns, self.n_unknowns))
