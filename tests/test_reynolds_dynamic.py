@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import math
+from dataclasses import replace
 import pickle
 from types import SimpleNamespace
 
@@ -214,6 +215,37 @@ def test_a_corner_driven_to_zero_and_negative_spacing_gives_contact_without_fail
     assert np.all(contact[clearance > tb.hdi.contact.onset] == 0.0)
     K, C = tb.linearize(state)
     assert np.all(np.isfinite(K)) and np.all(np.isfinite(C)) and K[0, 0] > eq.stiffness[0, 0]
+
+
+def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flying):
+    """Against the same motion resolved down to the film floor (substep_clearance = 0, the rule
+    before session 4): rolling the lowest corner 4.5 nm into the disk and back over 120 us, the
+    5 nm floor of the sub-step rule takes at most two sub-steps per 1 us step where the film floor
+    takes four times as many or more, and the loads agree to 1e-4 of their peak (the air part, the only one the sub-steps
+    change, to 2e-3 of its own)."""
+    tb, eq = flying
+    a0 = eq.attitude.as_array()
+    nodes = tb.bearing.cells.nodes
+    lowest = lambda droll: float(nodes.spacing(Attitude.from_array(a0 + np.array([0.0, 0.0, droll]))).min())
+    droll = brentq(lambda r: lowest(r) + 4.5e-9, 0.0, 1e-3)
+
+    def run(floor):
+        tb_f = TransientBearing(tb.bearing, tb.hdi, replace(tb.settings, substep_clearance=floor))
+        state, substeps, loads = tb_f.start(eq.attitude, eq.P), [], []
+        for k in range(120):
+            a = a0 + np.array([0.0, 0.0, droll * (1 - abs(k - 60) / 60)])
+            substeps.append(tb_f.substeps(state, 1e-6))
+            state = tb_f.advance(state, Attitude.from_array(a), 1e-6)
+            out = tb_f.loads(state)
+            loads.append(np.r_[out.total, out.air])
+        return np.array(substeps), np.array(loads)
+
+    n_floor, resolved = run(0.0)
+    n, loads = run(5e-9)
+    assert n.max() <= 2 and n_floor.max() >= 4 * n.max() and n.sum() < 0.5 * n_floor.sum()
+    peak = np.abs(resolved).max(axis=0)
+    assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= 1e-4 * peak[:3])
+    assert np.all(np.abs(loads[:, 3:] - resolved[:, 3:]).max(axis=0) <= 2e-3 * peak[3:])
 
 
 def test_state_is_not_changed_by_advance_and_a_repeat_is_bit_identical(flying):

@@ -99,6 +99,9 @@ _PARAMETERS = film_parameter_vars(FMU_GRID) + (
     Var("solver.refresh_point", "parameter", None,
         "Where a moved attitude or a new sub-step length refactorizes: anchored (at a point of the step's start "
         "state, shared by the coupling passes of a step) or iterate", _TS.refresh_point, "String"),
+    Var("solver.substep_clearance", "parameter", "m",
+        "Least clearance of the sub-step rule (spacing change per sub-step <= motion_fraction times the clearance)",
+        _TS.substep_clearance),
     Var("solver.refresh_clearance", "parameter", "m",
         "Least clearance of the refactorization test (attitude moved by 0.2 times the clearance)",
         _TS.refresh_clearance),
@@ -228,6 +231,7 @@ class ReynoldsBearingSlave(ContractSlave):
                                      max_substeps=int(v["solver.max_substeps"]),
                                      refresh_point=v["solver.refresh_point"],
                                      refresh_clearance=v["solver.refresh_clearance"],
+                                     substep_clearance=v["solver.substep_clearance"],
                                      max_step_ratio=v["solver.max_step_ratio"],
                                      krylov_iterations=int(v["solver.krylov_iterations"]),
                                      krylov_tolerance=v["solver.krylov_tolerance"])

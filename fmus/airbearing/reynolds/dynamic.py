@@ -24,7 +24,12 @@ Sub-stepping: a communication step h is split into n equal sub-steps with
     n = max(ceil(h / max_substep), ceil(m h / (h_prev motion_fraction c))),  1 <= n <= max_substeps,
 
 m the largest spacing change over the slider during the previous communication step (of length
-h_prev) and c the minimum clearance at its end (not below ``min_film``). The count depends on the
+h_prev) and c the minimum clearance at its end, not below ``substep_clearance`` (5 nm). Below a
+few nanometres the film under a corner carries next to nothing against the asperity contact and
+is floored at ``min_film`` anyway, so resolving its relative change there buys no accuracy: with
+c floored at the film floor (0.3 nm) instead, a corner in contact took the maximum 16 sub-steps
+at every step, 3x the work for loads within 1.4e-5 of their peak (air part within 6e-4;
+tests/test_reynolds_dynamic.py drives a corner 4.5 nm into the disk both ways). The count depends on the
 saved state only, never on the step's input, so a coupling iteration sees a smooth bearing.
 
 Nonlinear solve per sub-step: **modified (chord) Newton** with a kept sparse LU factorization of
@@ -289,6 +294,7 @@ class TransientSettings:
     tolerance: float = 1e-6          # chord iteration: last correction (or the error it leaves) <= tol max(1, max P)
     max_substep: float = 1e-6        # s
     motion_fraction: float = 0.25    # spacing change per sub-step / minimum clearance
+    substep_clearance: float = 5e-9  # m: the sub-step rule's clearance is not taken below this
     max_substeps: int = 16
     max_chord: int = 8
     refresh_rate: float = 0.3
@@ -311,6 +317,8 @@ class TransientSettings:
                 raise ValueError(f"{name} = {value!r} must be in ({lo:g}, {hi:g}]")
         if self.max_substeps < 1:
             raise ValueError(f"solver.max_substeps = {self.max_substeps!r} must be at least 1")
+        if not (math.isfinite(self.substep_clearance) and self.substep_clearance >= 0):
+            raise ValueError(f"solver.substep_clearance = {self.substep_clearance!r} m must be >= 0")
         if not (math.isfinite(self.refresh_clearance) and self.refresh_clearance >= 0):
             raise ValueError(f"solver.refresh_clearance = {self.refresh_clearance!r} m must be >= 0")
         if not self.max_step_ratio >= 1:   # also refuses NaN; inf: BDF2 at any ratio
@@ -473,7 +481,7 @@ class TransientBearing:
         s = self.settings
         n = math.ceil(h / s.max_substep * (1 - 1e-12)) if math.isfinite(s.max_substep) else 1
         if state.step_last > 0 and state.motion > 0:
-            c = max(state.min_clearance, self.bearing.min_film)
+            c = max(state.min_clearance, self.bearing.min_film, s.substep_clearance)
             n = max(n, math.ceil(state.motion * h / state.step_last / (s.motion_fraction * c)))
         return int(min(max(n, 1), s.max_substeps))
 
