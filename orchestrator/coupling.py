@@ -37,6 +37,8 @@ from .fmu import Fmu, FmuStepDiscarded
 from .ramp import RampContact
 
 RAMP_FORCES = ("ramp.top_force", "ramp.bottom_force")
+#: a relative residual this large means the pass's loads are mostly its own error (|H(x) - x| ~ |H(x)|)
+LOST = 0.5
 IMPACT_INPUT = "integrator.impact_step"
 RAMP_GAPS = ("ramp.top_gap", "ramp.bottom_gap")
 UNKNOWNS = LOAD_NAMES + RAMP_FORCES
@@ -55,6 +57,7 @@ class CouplingSettings:
     predictor: str = "linear"         # linear | constant extrapolation of x from past steps
     max_halvings: int = 8             # a step that does not converge is retried as two half steps, this deep
     stall_window: int = 8             # halve early when the best residual has not improved over this many passes
+    lost_passes: int = 4              # halve at once when this many first passes all leave a residual above LOST
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -69,6 +72,8 @@ class CouplingSettings:
             raise ValueError(f"max_halvings {self.max_halvings!r} must not be negative")
         if self.stall_window < 2:
             raise ValueError(f"stall_window {self.stall_window!r} must be at least 2 passes")
+        if self.lost_passes < 2:
+            raise ValueError(f"lost_passes {self.lost_passes!r} must be at least 2 passes")
 
 
 @dataclass
@@ -229,6 +234,13 @@ class CoupledSystem:
                 return StepReport(k, residual), x
             attitude_prev = attitude
             residuals.append(residual)
+            if can_halve and len(residuals) == self.settings.lost_passes and min(residuals) > LOST:
+                # not one pass near the fixed point: a slider landing at metres per second goes microns into
+                # the disk within the step under any load the iteration has tried (10^7 N of contact from the
+                # predictor, 10^17 N after it in case III); half the step brings it into reach
+                raise CouplingError(
+                    f"strong coupling lost at t = {t + h:.9g} s (step {h:.3g} s): the first {k} passes all left "
+                    f"relative interface residuals above {LOST:g}")
             if (can_halve and len(residuals) > 2 * window
                     and min(residuals[-window:]) >= min(residuals[:-window])):
                 # no progress over the last `window` passes (an impact the step cannot resolve): a
