@@ -23,9 +23,9 @@ NOTES = (
     "0.1 mm per mN of missing tension: 0.6-0.9 mm, not the paper's 6 um. It is all or nothing: the same "
     "structure with an idealised bearing does not lift off below about 298 G; a lighter load beam or a stiffer "
     "arm, both without a cited source in our model, would keep it on. The landing is a head slap at metres per "
-    "second, corner first; in case II the corner impacts then spin the slider up to tilts and speeds no "
-    "suspension allows (see the warnings): values after the warning's time are not physical, and why the "
-    "impacts add energy is an open question (docs/study.md). The trends the paper reports (ramp contact near "
+    "second that the air film and the disk catch, with head-disk contacts of a few tenths of a newton; the "
+    "steps in contact are impact steps, which cannot add energy, so how much of the landing's energy a bounce "
+    "keeps is set by the step rather than by the contact (docs/coupling.md, docs/study.md). The trends the paper reports (ramp contact near "
     "1.2 ms in case III cutting the disk displacement, clearance rising and the air bearing force falling under "
     "the positive shock, head-disk contact in cases II and III only) are reproduced."
 )
