@@ -23,10 +23,10 @@ NOTES = (
     "0.1 mm per mN of missing tension: 0.6-0.9 mm, not the paper's 6 um. It is all or nothing: the same "
     "structure with an idealised bearing does not lift off below about 298 G; a lighter load beam or a stiffer "
     "arm, both without a cited source in our model, would keep it on. The landing is a head slap at metres per "
-    "second that the air film and the disk catch, with head-disk contacts of a few tenths of a newton; the "
-    "steps in contact are impact steps, which cannot add energy, so how much of the landing's energy a bounce "
-    "keeps is set by the step rather than by the contact (docs/coupling.md, docs/study.md). The trends the paper reports (ramp contact near "
-    "1.2 ms in case III cutting the disk displacement, clearance rising and the air bearing force falling under "
+    "second that the air film and the disk catch; the slider bounces and returns with head-disk contacts of up "
+    "to a few newtons. The steps in contact are impact steps, which cannot add energy, so how much of the "
+    "landing's energy a bounce keeps is set by the step rather than by the contact (docs/coupling.md, "
+    "docs/study.md). The trends the paper reports (ramp contact near 1.2 ms in case III cutting the disk displacement, clearance rising and the air bearing force falling under "
     "the positive shock, head-disk contact in cases II and III only) are reproduced."
 )
 
