@@ -480,7 +480,6 @@ class AirBearing:
         H_face, H_cell, _ = self.spacing_fields(solution.attitude)
         P = solution.P.ravel()
         dJdH = self.residual_spacing_derivative(P, H_face)
-        n_all = P.size
         if self._lu_solution is not solution:  # the kept factorization belongs to another state
             _, Jm = self.residual_jacobian(P, H_face, H_cell)
             self._lu = spla.splu(Jm, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
@@ -490,8 +489,7 @@ class AirBearing:
         dload = np.empty((3, 3))
         for k, sens in enumerate(self.faces.surf.sensitivities()):
             g = dJdH * sens / self.h_m
-            dR = (np.bincount(self.faces.a, weights=g, minlength=n_all)
-                  - np.bincount(self.faces.b, weights=g, minlength=n_all))[self.unknown.ravel()]
+            dR = self.divergence(g)[1:-1, 1:-1].ravel()
             dPda[k][self.unknown] = lu.solve(-dR)
             dload[:, k] = self.load_sensitivity(dPda[k])
         return dPda, dload
