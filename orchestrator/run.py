@@ -172,8 +172,6 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
     ramp_force = np.maximum(col("ramp.top_force"), col("ramp.bottom_force"))
     in_contact = np.flatnonzero(ramp_force > 0.0)
     iterations = col("coupling.iterations")[1:]
-    clearance = col("bearing.min_clearance")
-    contact = col("bearing.contact_force")
     tilt_history = np.maximum(np.abs(col("slider.pitch")), np.abs(col("slider.roll")))
     tilt = float(np.max(tilt_history))
     warnings = []
@@ -212,13 +210,13 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
         "max_ramp_contact_force_N": peaks["max_ramp_contact_force_N"],
         "base_displacement_spindle_max_m": peaks["base_displacement_spindle_max_m"],
         "base_displacement_pivot_max_m": peaks["base_displacement_pivot_max_m"],
-        "liftoff": bool(np.max(clearance) > LIFTOFF_CLEARANCE),
+        "liftoff": bool(peaks["max_clearance_m"] > LIFTOFF_CLEARANCE),
         "max_slider_tilt_rad": tilt,
         "max_slider_speed_m_s": float(np.max(np.abs(col("slider.flying_height_rate")))),
         "warnings": warnings,
         "modelled_until_s": first,
         "modelled_span": modelled_span,
-        "head_disk_contact": bool(np.max(contact) > 0.0 or np.min(clearance) <= 0.0),
+        "head_disk_contact": bool(peaks["max_contact_force_N"] > 0.0 or peaks["min_clearance_m"] <= 0.0),
         "coupling": {
             "mode": settings.coupling.mode,
             "acceleration": settings.coupling.acceleration if settings.coupling.mode == "strong" else None,
