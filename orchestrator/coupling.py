@@ -37,11 +37,12 @@ from .fmu import Fmu, FmuStepDiscarded
 from .ramp import RampContact
 
 RAMP_FORCES = ("ramp.top_force", "ramp.bottom_force")
-#: a relative residual this large means the pass's loads are mostly its own error (|H(x) - x| ~ |H(x)|)
-LOST = 0.5
-IMPACT_INPUT = "integrator.impact_step"
 RAMP_GAPS = ("ramp.top_gap", "ramp.bottom_gap")
 UNKNOWNS = LOAD_NAMES + RAMP_FORCES
+#: the structure's optional input that makes its next step an impact step
+IMPACT_INPUT = "integrator.impact_step"
+#: a relative residual this large means the pass's loads are mostly its own error (|H(x) - x| ~ |H(x)|)
+LOST = 0.5
 
 
 class CouplingError(RuntimeError):

@@ -26,8 +26,9 @@ NOTES = (
     "second that the air film and the disk catch; the slider bounces and returns with head-disk contacts of up "
     "to a few newtons. The steps in contact are impact steps, which cannot add energy, so how much of the "
     "landing's energy a bounce keeps is set by the step rather than by the contact (docs/coupling.md, "
-    "docs/study.md). The trends the paper reports (ramp contact near 1.2 ms in case III cutting the disk displacement, clearance rising and the air bearing force falling under "
-    "the positive shock, head-disk contact in cases II and III only) are reproduced."
+    "docs/study.md). The trends the paper reports (ramp contact near 1.2 ms in case III cutting the disk "
+    "displacement, clearance rising and the air bearing force falling under the positive shock, head-disk "
+    "contact in cases II and III only) are reproduced."
 )
 
 

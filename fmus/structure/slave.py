@@ -10,8 +10,8 @@ The integrator (newmark.py) is Newmark average acceleration for integrator.rho_i
 generalized-alpha below it (default 0.8: modes the step cannot resolve, such as a stiff contact
 at a slider corner, are damped rather than left ringing); a step with the input
 integrator.impact_step = true uses the memory-free member gamma = 1, beta = 1/2 (newmark.py:
-a contact shorter than the step adds no energy). The factorization is kept while h is
-unchanged. With integrator.modal_form = true, and when the model's damping is Rayleigh plus the
+a contact shorter than the step adds no energy). The factorizations of the last few step sizes
+are kept. With integrator.modal_form = true, and when the model's damping is Rayleigh plus the
 bearings' low-rank damping, the slave integrates in the model's modal coordinates (modal_form.py:
 the same equations, one step O(n r) instead of O(n^2); off by default, because its rounding is
 amplified more: results agree with the dense integration to ~1e-8, and two processes whose BLAS
