@@ -175,22 +175,20 @@ class Intermolecular:
         """(p_im, dp_im/dh) at spacings h (m); zero at and below h_0; dp_im/dh None unless ``derivative``."""
         h = np.asarray(h, float)
         floor = max(self.zero_force_spacing, 1e-12)
-        if h.size and h.min() > floor:   # the flying film: every sample attracts, no masks
-            h3 = h * h * h
-            h9 = h3 * h3 * h3
-            p = (-self.A / (6.0 * math.pi)) / h3 + (self.B / (45.0 * math.pi)) / h9
-            dp = (self.A / (2.0 * math.pi)) / (h3 * h) - (self.B / (5.0 * math.pi)) / (h9 * h) if derivative else None
-            return p, dp
-        on = h > floor
+        on = None if h.size and h.min() > floor else h > floor   # None: the flying film, every sample attracts
+        hh = h if on is None else h[on]
+        h3 = hh * hh * hh
+        h9 = h3 * h3 * h3
+        p_on = (-self.A / (6.0 * math.pi)) / h3 + (self.B / (45.0 * math.pi)) / h9
+        dp_on = (self.A / (2.0 * math.pi)) / (h3 * hh) - (self.B / (5.0 * math.pi)) / (h9 * hh) if derivative else None
+        if on is None:
+            return p_on, dp_on
         p = np.zeros(h.shape)
-        dp = np.zeros(h.shape) if derivative else None
-        if np.any(on):
-            hh = h[on]
-            h3 = hh * hh * hh
-            h9 = h3 * h3 * h3
-            p[on] = (-self.A / (6.0 * math.pi)) / h3 + (self.B / (45.0 * math.pi)) / h9
-            if derivative:
-                dp[on] = (self.A / (2.0 * math.pi)) / (h3 * hh) - (self.B / (5.0 * math.pi)) / (h9 * hh)
+        p[on] = p_on
+        dp = None
+        if derivative:
+            dp = np.zeros(h.shape)
+            dp[on] = dp_on
         return p, dp
 
 
