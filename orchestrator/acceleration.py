@@ -15,6 +15,10 @@ contact". Each strategy turns the current iterate x_k and its image H(x_k) into 
   predictor missed), the step starts afresh with relaxation instead. Stale columns from the
   other side of a contact kink throw the second pass deep into the contact (10^4 N seen in
   case II at 1.40 ms) and cost about twice the passes.
+- :class:`ModelChord`: the chord method x_{k+1} = x_k - (G - I)^{-1} r_k on a model G of the
+  Jacobian dH/dx held fixed over the step (the master builds G from the bearing's stiffness and
+  the structure's step compliance, orchestrator/coupling.py). It needs no secant history, so it
+  serves the steps where the history is worthless: those that start far from their solution.
 """
 from __future__ import annotations
 
@@ -126,6 +130,25 @@ class IQNILS:
     def end_step(self) -> None:
         if self.reuse_steps > 0 and self._V:
             self._old.appendleft((list(self._V), list(self._W)))
+
+
+class ModelChord:
+    """Chord iteration on a fixed model Jacobian G of H (scaled variables): r(x) = H(x) - x has the
+    model Jacobian G - I, and each pass moves x by -(G - I)^{-1} r. Convergence is linear, at the
+    rate of the model's error; it is not a strategy of its own on the command line."""
+    name = "model-chord"
+
+    def __init__(self, G: np.ndarray):
+        self._inverse = np.linalg.inv(G - np.eye(G.shape[0]))
+
+    def start_step(self) -> None:
+        pass
+
+    def update(self, x: np.ndarray, hx: np.ndarray) -> np.ndarray:
+        return x - self._inverse @ (hx - x)
+
+    def end_step(self) -> None:
+        pass
 
 
 STRATEGIES = {"aitken": Aitken, "iqn-ils": IQNILS, "relaxation": Relaxation}

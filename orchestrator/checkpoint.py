@@ -61,7 +61,8 @@ class Checkpoints:
             "history": [np.array(x) for x in system.history],
             "acceleration": system.acceleration,
             "master": {"contact": system.contact, "impact_steps": system.impact_steps,
-                       "halved_steps": system.halved_steps},
+                       "halved_steps": system.halved_steps, "stiffness": system.stiffness,
+                       "chord_steps": system.chord_steps},
             "recorder": {"names": recorder.names, "units": recorder.units, "data": recorder.data.copy()},
         }
         _write_atomically(self.folder / "state.pkl", pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))

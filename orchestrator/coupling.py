@@ -23,6 +23,27 @@ contact (the bearing's ``bearing.contact_force`` > 0 at its start) is therefore 
 impact step (the structure's ``integrator.impact_step`` input, when it has one), and a step that
 converged without it but ends in contact is iterated again as one. The flag is fixed during a
 step's iteration, so each pass is the same smooth map.
+
+**Model chord.** A step whose first pass leaves a relative residual above ``chord_above`` (a
+contact closing, the slider held at ~1 nm by contact and attraction) is far from its solution,
+and there the coupling map is stiff: a micronewton of load moves the slider by a picometre-order
+amount that changes the asperity force by millinewtons (gain ~300 per pass at 1.3 nm in case II).
+IQN-ILS has no usable history for such a step and relaxes blindly. The master then iterates it
+with the chord method (acceleration.ModelChord) on the model Jacobian
+
+    dH/dx ≈ G = [ -K S_a ; -Kc [g < 0] S_g ]
+
+K is the bearing's stiffness output ``bearing.K_ij`` at the step's start, S_a and S_g the
+structure's step compliance (the attitude's and the ramp gaps' response to the inputs, five
+extra structure steps from the saved state, exact for a linear structure), Kc the ramp contact
+stiffness where a gap is closed. The bearing's damping output is left out: it is the
+low-frequency squeeze damping, which at 1 nm and microsecond steps overstates the film's response
+by orders of magnitude (the chord then creeps at 0.65 per pass). Bearings without stiffness
+outputs keep IQN-ILS throughout, and a step whose chord diverges (a pass leaves more than twice
+the smallest scaled misfit |H(x) - x| / s of the step so far) or creeps (not converged after
+``chord_passes`` passes: the chord converges linearly, at the rate of the model's error, which
+the sub-steps of a landing make large) continues with IQN-ILS from its best pass; if it is then
+halved, its halves start with IQN-ILS too.
 """
 from __future__ import annotations
 
@@ -43,6 +64,8 @@ UNKNOWNS = LOAD_NAMES + RAMP_FORCES
 IMPACT_INPUT = "integrator.impact_step"
 #: a relative residual this large means the pass's loads are mostly its own error (|H(x) - x| ~ |H(x)|)
 LOST = 0.5
+#: the bearing's stiffness outputs (docs/interface.md): K_ij = -d(load_i)/d(attitude_j)
+STIFFNESS_NAMES = tuple(f"bearing.K_{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
 
 
 class CouplingError(RuntimeError):
@@ -59,6 +82,8 @@ class CouplingSettings:
     max_halvings: int = 8             # a step that does not converge is retried as two half steps, this deep
     stall_window: int = 8             # halve early when the best residual has not improved over this many passes
     lost_passes: int = 4              # halve at once when this many first passes all leave a residual above LOST
+    chord_above: float = 1e-2         # first residual above which a step iterates by the model chord (inf: never)
+    chord_passes: int = 10            # a step still unconverged after this many passes leaves the chord for IQN-ILS
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -75,6 +100,10 @@ class CouplingSettings:
             raise ValueError(f"stall_window {self.stall_window!r} must be at least 2 passes")
         if self.lost_passes < 2:
             raise ValueError(f"lost_passes {self.lost_passes!r} must be at least 2 passes")
+        if not self.chord_above > 0.0:
+            raise ValueError(f"chord_above {self.chord_above!r} must be positive (inf: no model chord)")
+        if self.chord_passes < 2:
+            raise ValueError(f"chord_passes {self.chord_passes!r} must be at least 2 passes")
 
 
 @dataclass
@@ -97,6 +126,14 @@ class CoupledSystem:
         self._b_out = bearing.refs(LOAD_NAMES)
         self._b_contact = bearing.refs(["bearing.contact_force"])
         self._impact = IMPACT_INPUT in structure.variables
+        chord = settings.mode == "strong" and np.isfinite(settings.chord_above)
+        self._b_stiffness = bearing.refs(STIFFNESS_NAMES) if chord and all(
+            name in bearing.variables for name in STIFFNESS_NAMES) else None
+        #: the bearing's stiffness K (3x3, SI) at the end of the last accepted step, for the model chord
+        self.stiffness = None
+        #: steps (and sub-steps) iterated by the model chord
+        self.chord_steps = 0
+        self._chord_failed = False
         #: head-disk contact at the end of the last accepted step (= the start of the next)
         self.contact = False
         #: steps (and sub-steps) taken as impact steps
@@ -129,6 +166,7 @@ class CoupledSystem:
         s.set_reals(self._s_in, x0)
         s.exit_initialization()
         self.history = [x0]
+        self.stiffness = self._read_stiffness()
         preload = max(abs(static_load["static.preload"]), 1e-6)
         self._x_scale = np.array([preload, preload * self.slider_length, preload * self.slider_length,
                                   preload, preload])
@@ -137,12 +175,16 @@ class CoupledSystem:
         return static_attitude
 
     # -- one pass H(x) ---------------------------------------------------------------------
-    def _pass(self, t: float, h: float, x: np.ndarray, impact: bool = False) -> tuple[np.ndarray, np.ndarray]:
+    def _structure_step(self, t: float, h: float, x: np.ndarray, impact: bool) -> np.ndarray:
+        """Step the structure with inputs x; its attitude and ramp gap outputs."""
         self.structure.set_reals(self._s_in, x)
         if self._impact:
             self.structure.set({IMPACT_INPUT: impact})
         self.structure.do_step(t, h)
-        ys = self.structure.get_reals(self._s_out, self._s_out_names)
+        return self.structure.get_reals(self._s_out, self._s_out_names)
+
+    def _pass(self, t: float, h: float, x: np.ndarray, impact: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        ys = self._structure_step(t, h, x, impact)
         self.bearing.set_reals(self._b_in, ys[:6])
         self.bearing.do_step(t, h)
         load = self.bearing.get_reals(self._b_out, LOAD_NAMES)
@@ -165,10 +207,33 @@ class CoupledSystem:
             return StepReport(1, 0.0)
         return self._strong_step(t, h)
 
+    def _read_stiffness(self) -> np.ndarray | None:
+        if self._b_stiffness is None:
+            return None
+        return self.bearing.get_reals(self._b_stiffness, STIFFNESS_NAMES).reshape(3, 3)
+
+    def _model_chord(self, t: float, h: float, x: np.ndarray, ys: np.ndarray, s_state,
+                     impact: bool) -> acceleration.ModelChord | None:
+        """The chord strategy on the model Jacobian G of the step (module docstring), in scaled variables.
+
+        The structure's compliance S = d(outputs)/dx comes from one extra structure step per input from
+        the saved state, ``ys`` being the outputs at ``x``; the structure is left at the last of them (each
+        pass restores it). None when G - I is singular."""
+        S = np.empty((ys.size, x.size))
+        for j, dx in enumerate(self._x_scale):
+            self.structure.set_state(s_state)
+            S[:, j] = (self._structure_step(t, h, x + dx * np.eye(x.size)[j], impact) - ys) / dx
+        closed = [self.ramp.stiffness if self.ramp.enabled and gap < 0.0 else 0.0 for gap in ys[6:8]]
+        G = np.vstack([-self.stiffness @ S[:3], -np.diag(closed) @ S[6:8]])
+        try:
+            return acceleration.ModelChord(G * self._x_scale[None, :] / self._x_scale[:, None])
+        except np.linalg.LinAlgError:
+            return None
+
     def _in_contact(self) -> bool:
         return float(self.bearing.get_reals(self._b_contact)[0]) > 0.0
 
-    def _strong_step(self, t: float, h: float, depth: int = 0) -> StepReport:
+    def _strong_step(self, t: float, h: float, depth: int = 0, chord: bool = True) -> StepReport:
         """Iterate the step to convergence; if it does not converge, redo it as two half steps.
 
         Contact switching can leave the fixed point of a long step without a solution the iteration
@@ -179,7 +244,7 @@ class CoupledSystem:
         b_state = self.bearing.get_state()
         try:
             try:
-                return self._converge(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
+                return self._converge(t, h, s_state, b_state, depth < self.settings.max_halvings, chord)
             except CouplingError:
                 if depth >= self.settings.max_halvings:
                     raise
@@ -187,38 +252,42 @@ class CoupledSystem:
             self.bearing.set_state(b_state)
             if depth == 0:
                 self.halved_steps += 1
-            first = self._strong_step(t, h / 2, depth + 1)
-            second = self._strong_step(t + h / 2, h / 2, depth + 1)
+            chord = chord and not self._chord_failed   # a model that misled the step misleads its halves
+            first = self._strong_step(t, h / 2, depth + 1, chord)
+            second = self._strong_step(t + h / 2, h / 2, depth + 1, chord)
             return StepReport(first.iterations + second.iterations, max(first.residual, second.residual),
                               first.substeps + second.substeps)
         finally:
             self.structure.free_state(s_state)
             self.bearing.free_state(b_state)
 
-    def _converge(self, t: float, h: float, s_state, b_state, can_halve: bool) -> StepReport:
+    def _converge(self, t: float, h: float, s_state, b_state, can_halve: bool, chord: bool = True) -> StepReport:
         """Iterate the step (an impact step if it starts in contact); accept it, after iterating it
         again as an impact step if it ends in contact without having been one."""
         impact = self._impact and self.contact
-        report, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
+        report, x = self._iterate(t, h, s_state, b_state, impact, can_halve, chord)
         if self._impact and not impact and self._in_contact():
             self.structure.set_state(s_state)
             self.bearing.set_state(b_state)
             impact = True
-            again, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
+            again, x = self._iterate(t, h, s_state, b_state, impact, can_halve, chord)
             report = StepReport(report.iterations + again.iterations, again.residual)
         self.acceleration.end_step()
         self._accept(x, impact)
         return report
 
     def _iterate(self, t: float, h: float, s_state, b_state, impact: bool = False,
-                 can_halve: bool = False) -> tuple[StepReport, np.ndarray]:
-        """Passes until converged: (report, the converged x); the step is not accepted yet."""
+                 can_halve: bool = False, chord: bool = True) -> tuple[StepReport, np.ndarray]:
+        """Passes until converged: (report, the converged x); the step is not accepted yet. ``chord``:
+        the model chord may serve the step; ``self._chord_failed`` tells afterwards whether it left it."""
+        self._chord_failed = False
         acc = self.acceleration
         acc.start_step()
         x = self._predict()
         attitude_prev = None
         residual = np.inf
         residuals: list[float] = []
+        best = (np.inf, x, x)        # (misfit, x, H(x)) of the pass closest to its image
         window = self.settings.stall_window
         for k in range(1, self.settings.max_iterations + 1):
             if k > 1:
@@ -229,12 +298,26 @@ class CoupledSystem:
             except FmuStepDiscarded as exc:  # an FMU refused this step: a shorter one may do
                 raise CouplingError(f"step of {h:.3g} s at t = {t:.9g} s rejected: {exc}") from None
             residual = self._residual(x, hx)
+            misfit = float(np.max(np.abs(hx - x) / self._x_scale))   # unlike the residual, not bounded by 1
             attitude = ys[:3]
             change = 0.0 if attitude_prev is None else float(np.max(np.abs(attitude - attitude_prev) / self._a_scale))
             if residual < self.settings.tolerance and change < self.settings.tolerance:
                 return StepReport(k, residual), x
             attitude_prev = attitude
             residuals.append(residual)
+            if chord and k == 1 and residual > self.settings.chord_above and self.stiffness is not None:
+                chord = self._model_chord(t, h, x, ys, s_state, impact)
+                if chord is not None:
+                    acc = chord
+                    self.chord_steps += 1
+            elif acc is not self.acceleration and (misfit > 2.0 * best[0] or k > self.settings.chord_passes):
+                # the chord diverges or creeps: the model misleads (a stiffness from before a contact closed, a
+                # squeeze film that built up within the step); IQN-ILS from the best pass so far
+                acc = self.acceleration
+                _, x, hx = best
+                self._chord_failed = True
+            if misfit < best[0]:
+                best = (misfit, x, hx)
             if can_halve and len(residuals) == self.settings.lost_passes and min(residuals) > LOST:
                 # not one pass near the fixed point: a slider landing at metres per second goes microns into
                 # the disk within the step under any load the iteration has tried (10^7 N of contact from the
@@ -259,4 +342,5 @@ class CoupledSystem:
     def _accept(self, x: np.ndarray, impact: bool) -> None:
         self.history = [self.history[-1], x]
         self.contact = self._in_contact()
+        self.stiffness = self._read_stiffness()
         self.impact_steps += int(impact)

@@ -132,6 +132,7 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     summary = summarize(case, recorder, settings, static, status, error, time.perf_counter() - started)
     summary["coupling"]["halved_steps"] = system.halved_steps
     summary["coupling"]["impact_steps"] = system.impact_steps
+    summary["coupling"]["chord_steps"] = system.chord_steps
     summary["bearing_fmu"] = str(bearing_fmu)
     summary["structure_fmu"] = str(structure_fmu)
     summary["files"] = {"timeseries": str(recorder.write_csv(folder / "timeseries.csv"))}
