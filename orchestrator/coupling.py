@@ -305,10 +305,12 @@ class CoupledSystem:
                 return StepReport(k, residual), x
             attitude_prev = attitude
             residuals.append(residual)
+            if misfit < best[0]:
+                best = (misfit, x, hx)
             if chord and k == 1 and residual > self.settings.chord_above and self.stiffness is not None:
-                chord = self._model_chord(t, h, x, ys, s_state, impact)
-                if chord is not None:
-                    acc = chord
+                model = self._model_chord(t, h, x, ys, s_state, impact)
+                if model is not None:
+                    acc = model
                     self.chord_steps += 1
             elif acc is not self.acceleration and (misfit > 2.0 * best[0] or k > self.settings.chord_passes):
                 # the chord diverges or creeps: the model misleads (a stiffness from before a contact closed, a
@@ -316,8 +318,6 @@ class CoupledSystem:
                 acc = self.acceleration
                 _, x, hx = best
                 self._chord_failed = True
-            if misfit < best[0]:
-                best = (misfit, x, hx)
             if can_halve and len(residuals) == self.settings.lost_passes and min(residuals) > LOST:
                 # not one pass near the fixed point: a slider landing at metres per second goes microns into
                 # the disk within the step under any load the iteration has tried (10^7 N of contact from the
