@@ -133,6 +133,8 @@ class CoupledSystem:
         self.stiffness = None
         #: steps (and sub-steps) iterated by the model chord
         self.chord_steps = 0
+        #: every pass made, those of attempts abandoned for a halving included
+        self.passes = 0
         self._chord_failed = False
         #: head-disk contact at the end of the last accepted step (= the start of the next)
         self.contact = False
@@ -184,6 +186,7 @@ class CoupledSystem:
         return self.structure.get_reals(self._s_out, self._s_out_names)
 
     def _pass(self, t: float, h: float, x: np.ndarray, impact: bool = False) -> tuple[np.ndarray, np.ndarray]:
+        self.passes += 1
         ys = self._structure_step(t, h, x, impact)
         self.bearing.set_reals(self._b_in, ys[:6])
         self.bearing.do_step(t, h)

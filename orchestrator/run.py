@@ -133,6 +133,7 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     summary["coupling"]["halved_steps"] = system.halved_steps
     summary["coupling"]["impact_steps"] = system.impact_steps
     summary["coupling"]["chord_steps"] = system.chord_steps
+    summary["coupling"]["passes"] = system.passes
     summary["bearing_fmu"] = str(bearing_fmu)
     summary["structure_fmu"] = str(structure_fmu)
     summary["files"] = {"timeseries": str(recorder.write_csv(folder / "timeseries.csv"))}
@@ -222,6 +223,7 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
             "mode": settings.coupling.mode,
             "acceleration": settings.coupling.acceleration if settings.coupling.mode == "strong" else None,
             "tolerance": settings.coupling.tolerance,
+            "model_chord": settings.coupling.mode == "strong" and math.isfinite(settings.coupling.chord_above),
             "mean_iterations": float(np.mean(iterations)) if iterations.size else 0.0,
             "max_iterations": int(np.max(iterations)) if iterations.size else 0,
             "converged": status == "completed",

@@ -12,6 +12,7 @@ and a bearing F = P exp(-(h - h0)/lambda) that reports its stiffness K = F/lambd
 """
 from __future__ import annotations
 
+import json
 import math
 
 import numpy as np
@@ -164,3 +165,17 @@ def test_chord_settings_are_checked():
         CouplingSettings(chord_above=0.0)
     with pytest.raises(ValueError, match="chord_passes"):
         CouplingSettings(chord_passes=1)
+
+
+def test_the_command_line_switches_the_chord_off_and_the_summary_counts_every_pass(built_fmus, tmp_path):
+    """``hddshock run --no-chord``: recorded in summary.json, which also counts every pass (those of
+    attempts abandoned for a halving included, so never fewer than the converged passes per step)."""
+    from orchestrator.cli import main
+
+    for flags, chord in (([], True), (["--no-chord"], False)):
+        out = tmp_path / str(chord)
+        assert main(["run", "--case", "I", "--structure", str(built_fmus["structure"]), "--bearing",
+                     str(built_fmus["linear"]), "--t-end", "2e-5", "--out", str(out), *flags]) == 0
+        coupling = json.loads((out / "I" / "summary.json").read_text())["coupling"]
+        assert coupling["model_chord"] is chord and coupling["chord_steps"] == 0   # linear bearing: no K outputs
+        assert coupling["passes"] >= round(coupling["mean_iterations"] * 20)

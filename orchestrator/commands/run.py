@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 import dataclasses
-
+import math
 import sys
 from pathlib import Path
 
@@ -23,6 +23,9 @@ def register(subparsers) -> None:
     p.add_argument("--acceleration", choices=("aitken", "iqn-ils"), default="iqn-ils")
     p.add_argument("--tolerance", type=float, default=1e-6, help="relative interface residual (default 1e-6)")
     p.add_argument("--max-iterations", type=int, default=50)
+    p.add_argument("--no-chord", action="store_true",
+                   help="iterate every step with --acceleration alone, without the model chord for steps that start "
+                        "far from their solution (docs/coupling.md)")
     p.add_argument("--ramp-clearance", type=float, default=None, metavar="M", help="disk-ramp design clearance, m")
     p.add_argument("--ramp-stiffness", type=float, default=None, metavar="N_PER_M", help="disk-ramp contact stiffness")
     p.add_argument("--no-ramp", action="store_true", help="disable disk-ramp contact in every case")
@@ -76,7 +79,8 @@ def handle(args) -> int:
     if args.no_ramp:
         cases = [dataclasses.replace(case, ramp=False) for case in cases]
     try:
-        coupling = CouplingSettings(args.coupling, args.acceleration, args.tolerance, args.max_iterations)
+        coupling = CouplingSettings(args.coupling, args.acceleration, args.tolerance, args.max_iterations,
+                                    chord_above=math.inf if args.no_chord else CouplingSettings.chord_above)
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     settings = RunSettings(t_end, dt, coupling, ramp_stiffness, ramp_clearance)
