@@ -21,7 +21,7 @@ import hashlib
 import json
 import os
 import pickle
-from dataclasses import asdict
+from dataclasses import asdict, fields
 from pathlib import Path
 
 import numpy as np
@@ -119,8 +119,11 @@ class Checkpoint:
         from .run import RunSettings
 
         s = self.meta["settings"]
-        return RunSettings(s["t_end"], s["dt"], CouplingSettings(**s["coupling"]), s["ramp_stiffness"],
-                           s["ramp_clearance"], progress)
+        # a checkpoint of another version may name coupling settings this one no longer has (they took
+        # their defaults there too); settings added since take their defaults here
+        known = {f.name for f in fields(CouplingSettings)}
+        coupling = CouplingSettings(**{k: v for k, v in s["coupling"].items() if k in known})
+        return RunSettings(s["t_end"], s["dt"], coupling, s["ramp_stiffness"], s["ramp_clearance"], progress)
 
     def restore(self, system, recorder) -> int:
         """Put the FMUs, the master and the recorder back to the checkpoint; returns the step."""

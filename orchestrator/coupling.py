@@ -40,10 +40,10 @@ stiffness where a gap is closed. The bearing's damping output is left out: it is
 low-frequency squeeze damping, which at 1 nm and microsecond steps overstates the film's response
 by orders of magnitude (the chord then creeps at 0.65 per pass). Bearings without stiffness
 outputs keep IQN-ILS throughout, and a step whose chord diverges (a pass leaves more than twice
-the smallest scaled misfit |H(x) - x| / s of the step so far) or creeps (not converged after
-``chord_passes`` passes: the chord converges linearly, at the rate of the model's error, which
-the sub-steps of a landing make large) continues with IQN-ILS from its best pass; if it is then
-halved, its halves start with IQN-ILS too.
+the smallest scaled misfit |H(x) - x| / s of the step so far) or creeps (two passes in a row
+contract the misfit by less than ``chord_rate`` = 1/2: the chord converges linearly, at the rate
+of the model's error, 0.03-0.07 per pass in the trapped state) continues with IQN-ILS from its
+best pass; if it is then halved, its halves start with IQN-ILS too.
 """
 from __future__ import annotations
 
@@ -83,7 +83,7 @@ class CouplingSettings:
     stall_window: int = 8             # halve early when the best residual has not improved over this many passes
     lost_passes: int = 4              # halve at once when this many first passes all leave a residual above LOST
     chord_above: float = 1e-2         # first residual above which a step iterates by the model chord (inf: never)
-    chord_passes: int = 10            # a step still unconverged after this many passes leaves the chord for IQN-ILS
+    chord_rate: float = 0.5           # a chord contracting the misfit slower than this twice in a row gives up
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -102,8 +102,8 @@ class CouplingSettings:
             raise ValueError(f"lost_passes {self.lost_passes!r} must be at least 2 passes")
         if not self.chord_above > 0.0:
             raise ValueError(f"chord_above {self.chord_above!r} must be positive (inf: no model chord)")
-        if self.chord_passes < 2:
-            raise ValueError(f"chord_passes {self.chord_passes!r} must be at least 2 passes")
+        if not 0.0 < self.chord_rate < 1.0:
+            raise ValueError(f"chord_rate {self.chord_rate!r} must be between 0 and 1")
 
 
 @dataclass
@@ -291,6 +291,7 @@ class CoupledSystem:
         residual = np.inf
         residuals: list[float] = []
         best = (np.inf, x, x)        # (misfit, x, H(x)) of the pass closest to its image
+        misfits, slow = [np.inf], 0  # slow: passes in a row that contracted the misfit by less than chord_rate
         window = self.settings.stall_window
         for k in range(1, self.settings.max_iterations + 1):
             if k > 1:
@@ -308,6 +309,8 @@ class CoupledSystem:
                 return StepReport(k, residual), x
             attitude_prev = attitude
             residuals.append(residual)
+            slow = slow + 1 if misfit > self.settings.chord_rate * misfits[-1] else 0
+            misfits.append(misfit)
             if misfit < best[0]:
                 best = (misfit, x, hx)
             if chord and k == 1 and residual > self.settings.chord_above and self.stiffness is not None:
@@ -315,7 +318,7 @@ class CoupledSystem:
                 if model is not None:
                     acc = model
                     self.chord_steps += 1
-            elif acc is not self.acceleration and (misfit > 2.0 * best[0] or k > self.settings.chord_passes):
+            elif acc is not self.acceleration and (misfit > 2.0 * best[0] or slow >= 2):
                 # the chord diverges or creeps: the model misleads (a stiffness from before a contact closed, a
                 # squeeze film that built up within the step); IQN-ILS from the best pass so far
                 acc = self.acceleration

@@ -163,8 +163,8 @@ def test_a_bearing_without_stiffness_outputs_keeps_iqn_ils():
 def test_chord_settings_are_checked():
     with pytest.raises(ValueError, match="chord_above"):
         CouplingSettings(chord_above=0.0)
-    with pytest.raises(ValueError, match="chord_passes"):
-        CouplingSettings(chord_passes=1)
+    with pytest.raises(ValueError, match="chord_rate"):
+        CouplingSettings(chord_rate=1.0)
 
 
 def test_the_command_line_switches_the_chord_off_and_the_summary_counts_every_pass(built_fmus, tmp_path):

@@ -166,3 +166,15 @@ def test_a_checkpoint_whose_fmu_changed_is_refused(built_fmus, tmp_path):
     fmu.write_bytes(fmu.read_bytes() + b"\0")
     with pytest.raises(UsageError, match="bearing FMU .* is missing or changed"):
         Checkpoint(tmp_path / "III")
+
+
+def test_a_checkpoint_naming_a_coupling_setting_this_version_lacks_is_still_read(built_fmus, tmp_path):
+    """run.json of a version with another set of coupling settings (here one that no longer exists):
+    the known settings are taken from it and the others take their defaults."""
+    run_case(CASE, built_fmus["structure"], built_fmus["linear"], settings("iqn-ils"), tmp_path, checkpoint_every=100)
+    meta_path = tmp_path / "III" / "checkpoint" / "run.json"
+    meta = json.loads(meta_path.read_text())
+    meta["settings"]["coupling"]["chord_passes"] = 10     # a setting of an earlier version
+    meta_path.write_text(json.dumps(meta))
+    restored = Checkpoint(tmp_path / "III").run_settings(progress=False)
+    assert restored.coupling == settings("iqn-ils").coupling
