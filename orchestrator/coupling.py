@@ -291,7 +291,7 @@ class CoupledSystem:
         residual = np.inf
         residuals: list[float] = []
         best = (np.inf, x, x)        # (misfit, x, H(x)) of the pass closest to its image
-        misfits, slow = [np.inf], 0  # slow: passes in a row that contracted the misfit by less than chord_rate
+        misfit_prev, slow = np.inf, 0  # slow: passes in a row that contracted the misfit by less than chord_rate
         window = self.settings.stall_window
         for k in range(1, self.settings.max_iterations + 1):
             if k > 1:
@@ -309,8 +309,8 @@ class CoupledSystem:
                 return StepReport(k, residual), x
             attitude_prev = attitude
             residuals.append(residual)
-            slow = slow + 1 if misfit > self.settings.chord_rate * misfits[-1] else 0
-            misfits.append(misfit)
+            slow = slow + 1 if misfit > self.settings.chord_rate * misfit_prev else 0
+            misfit_prev = misfit
             if misfit < best[0]:
                 best = (misfit, x, hx)
             if chord and k == 1 and residual > self.settings.chord_above and self.stiffness is not None:
