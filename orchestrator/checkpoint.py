@@ -62,7 +62,8 @@ class Checkpoints:
             "acceleration": system.acceleration,
             "master": {"contact": system.contact, "impact_steps": system.impact_steps,
                        "halved_steps": system.halved_steps, "stiffness": system.stiffness,
-                       "chord_steps": system.chord_steps, "passes": system.passes},
+                       "chord_steps": system.chord_steps, "chord_rest": system.chord_rest,
+                       "passes": system.passes},
             "recorder": {"names": recorder.names, "units": recorder.units, "data": recorder.data.copy()},
         }
         _write_atomically(self.folder / "state.pkl", pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))

@@ -24,8 +24,9 @@ impact step (the structure's ``integrator.impact_step`` input, when it has one),
 converged without it but ends in contact is iterated again as one. The flag is fixed during a
 step's iteration, so each pass is the same smooth map.
 
-**Model chord.** A step whose first pass leaves a relative residual above ``chord_above`` (a
-contact closing, the slider held at ~1 nm by contact and attraction) is far from its solution,
+**Model chord.** A step that starts in head-disk contact and whose first pass leaves a relative
+residual above ``chord_above`` (the slider held at ~1 nm by contact and attraction) is far from
+its solution,
 and there the coupling map is stiff: a micronewton of load moves the slider by a picometre-order
 amount that changes the asperity force by millinewtons (gain ~300 per pass at 1.3 nm in case II).
 IQN-ILS has no usable history for such a step and relaxes blindly. The master then iterates it
@@ -43,7 +44,10 @@ outputs keep IQN-ILS throughout, and a step whose chord diverges (a pass leaves 
 the smallest scaled misfit |H(x) - x| / s of the step so far) or creeps (two passes in a row
 contract the misfit by less than ``chord_rate`` = 1/2: the chord converges linearly, at the rate
 of the model's error, 0.03-0.07 per pass in the trapped state) continues with IQN-ILS from its
-best pass; if it is then halved, its halves start with IQN-ILS too.
+best pass; if it is then halved, its halves start with IQN-ILS too, and the chord sits out the
+next ``chord_rest`` (20) accepted steps and sub-steps. So it serves runs of steps like each
+other (the slider held on the disk), not the bounces between contacts, where the stiffness of
+the step before says little about the next.
 """
 from __future__ import annotations
 
@@ -84,6 +88,7 @@ class CouplingSettings:
     lost_passes: int = 4              # halve at once when this many first passes all leave a residual above LOST
     chord_above: float = 1e-2         # first residual above which a step iterates by the model chord (inf: never)
     chord_rate: float = 0.5           # a chord contracting the misfit slower than this twice in a row gives up
+    chord_rest: int = 20              # accepted (sub-)steps the chord sits out after it gave up on one
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -104,6 +109,8 @@ class CouplingSettings:
             raise ValueError(f"chord_above {self.chord_above!r} must be positive (inf: no model chord)")
         if not 0.0 < self.chord_rate < 1.0:
             raise ValueError(f"chord_rate {self.chord_rate!r} must be between 0 and 1")
+        if self.chord_rest < 0:
+            raise ValueError(f"chord_rest {self.chord_rest!r} must not be negative")
 
 
 @dataclass
@@ -136,6 +143,8 @@ class CoupledSystem:
         #: every pass made, those of attempts abandoned for a halving included
         self.passes = 0
         self._chord_failed = False
+        #: accepted (sub-)steps before the chord may serve a step again (after it gave up on one)
+        self.chord_rest = 0
         #: head-disk contact at the end of the last accepted step (= the start of the next)
         self.contact = False
         #: steps (and sub-steps) taken as impact steps
@@ -313,7 +322,8 @@ class CoupledSystem:
             misfit_prev = misfit
             if misfit < best[0]:
                 best = (misfit, x, hx)
-            if chord and k == 1 and residual > self.settings.chord_above and self.stiffness is not None:
+            if (chord and k == 1 and residual > self.settings.chord_above and self.stiffness is not None
+                    and self.chord_rest == 0 and self.contact):
                 model = self._model_chord(t, h, x, ys, s_state, impact)
                 if model is not None:
                     acc = model
@@ -324,6 +334,7 @@ class CoupledSystem:
                 acc = self.acceleration
                 _, x, hx = best
                 self._chord_failed = True
+                self.chord_rest = self.settings.chord_rest
             if can_halve and len(residuals) == self.settings.lost_passes and min(residuals) > LOST:
                 # not one pass near the fixed point: a slider landing at metres per second goes microns into
                 # the disk within the step under any load the iteration has tried (10^7 N of contact from the
@@ -350,3 +361,4 @@ class CoupledSystem:
         self.contact = self._in_contact()
         self.stiffness = self._read_stiffness()
         self.impact_steps += int(impact)
+        self.chord_rest = max(self.chord_rest - 1, 0)

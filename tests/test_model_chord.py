@@ -56,7 +56,7 @@ class PressedSlider(Slider):
 
 
 class StiffRepulsion(_Stand):
-    """F = P exp(-(h - h0)/lambda), K_11 = -dF/dh, the other stiffness entries 0."""
+    """A contact force F = P exp(-(h - h0)/lambda), K_11 = -dF/dh, the other stiffness entries 0."""
 
     def __init__(self):
         super().__init__(list(ATTITUDE_NAMES) + list(LOAD_NAMES) + list(STIFFNESS_NAMES) +
@@ -71,7 +71,8 @@ class StiffRepulsion(_Stand):
         # continued linearly (C1) 10 decay lengths below h0, where the iteration may send the slider
         depth = (HEIGHT - self.values["slider.flying_height"]) / DECAY
         force = PRELOAD * math.exp(min(depth, 10.0)) * (1.0 + max(depth - 10.0, 0.0))
-        self.values.update({"bearing.force": force, "bearing.K_11": PRELOAD * math.exp(min(depth, 10.0)) / DECAY})
+        self.values.update({"bearing.force": force, "bearing.contact_force": force,   # all of it contact
+                            "bearing.K_11": PRELOAD * math.exp(min(depth, 10.0)) / DECAY})
 
     def get_state(self):
         return self.values["slider.flying_height"]
