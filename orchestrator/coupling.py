@@ -44,8 +44,8 @@ outputs keep IQN-ILS throughout, and a step whose chord diverges (a pass leaves 
 the smallest scaled misfit |H(x) - x| / s of the step so far) or creeps (two passes in a row
 contract the misfit by less than ``chord_rate`` = 1/2: the chord converges linearly, at the rate
 of the model's error, 0.03-0.07 per pass in the trapped state) continues with IQN-ILS from its
-best pass; if it is then halved, its halves start with IQN-ILS too, and the chord sits out the
-next ``chord_rest`` (20) accepted steps and sub-steps. So it serves runs of steps like each
+best pass, and the chord sits out the next ``chord_rest`` (20) accepted steps and sub-steps
+(the halves of the step, if it is halved, among them). So it serves runs of steps like each
 other (the slider held on the disk), not the bounces between contacts, where the stiffness of
 the step before says little about the next.
 """
@@ -142,7 +142,6 @@ class CoupledSystem:
         self.chord_steps = 0
         #: every pass made, those of attempts abandoned for a halving included
         self.passes = 0
-        self._chord_failed = False
         #: accepted (sub-)steps before the chord may serve a step again (after it gave up on one)
         self.chord_rest = 0
         #: head-disk contact at the end of the last accepted step (= the start of the next)
@@ -245,7 +244,7 @@ class CoupledSystem:
     def _in_contact(self) -> bool:
         return float(self.bearing.get_reals(self._b_contact)[0]) > 0.0
 
-    def _strong_step(self, t: float, h: float, depth: int = 0, chord: bool = True) -> StepReport:
+    def _strong_step(self, t: float, h: float, depth: int = 0) -> StepReport:
         """Iterate the step to convergence; if it does not converge, redo it as two half steps.
 
         Contact switching can leave the fixed point of a long step without a solution the iteration
@@ -256,7 +255,7 @@ class CoupledSystem:
         b_state = self.bearing.get_state()
         try:
             try:
-                return self._converge(t, h, s_state, b_state, depth < self.settings.max_halvings, chord)
+                return self._converge(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
             except CouplingError:
                 if depth >= self.settings.max_halvings:
                     raise
@@ -264,35 +263,32 @@ class CoupledSystem:
             self.bearing.set_state(b_state)
             if depth == 0:
                 self.halved_steps += 1
-            chord = chord and not self._chord_failed   # a model that misled the step misleads its halves
-            first = self._strong_step(t, h / 2, depth + 1, chord)
-            second = self._strong_step(t + h / 2, h / 2, depth + 1, chord)
+            first = self._strong_step(t, h / 2, depth + 1)
+            second = self._strong_step(t + h / 2, h / 2, depth + 1)
             return StepReport(first.iterations + second.iterations, max(first.residual, second.residual),
                               first.substeps + second.substeps)
         finally:
             self.structure.free_state(s_state)
             self.bearing.free_state(b_state)
 
-    def _converge(self, t: float, h: float, s_state, b_state, can_halve: bool, chord: bool = True) -> StepReport:
+    def _converge(self, t: float, h: float, s_state, b_state, can_halve: bool) -> StepReport:
         """Iterate the step (an impact step if it starts in contact); accept it, after iterating it
         again as an impact step if it ends in contact without having been one."""
         impact = self._impact and self.contact
-        report, x = self._iterate(t, h, s_state, b_state, impact, can_halve, chord)
+        report, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
         if self._impact and not impact and self._in_contact():
             self.structure.set_state(s_state)
             self.bearing.set_state(b_state)
             impact = True
-            again, x = self._iterate(t, h, s_state, b_state, impact, can_halve, chord)
+            again, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
             report = StepReport(report.iterations + again.iterations, again.residual)
         self.acceleration.end_step()
         self._accept(x, impact)
         return report
 
     def _iterate(self, t: float, h: float, s_state, b_state, impact: bool = False,
-                 can_halve: bool = False, chord: bool = True) -> tuple[StepReport, np.ndarray]:
-        """Passes until converged: (report, the converged x); the step is not accepted yet. ``chord``:
-        the model chord may serve the step; ``self._chord_failed`` tells afterwards whether it left it."""
-        self._chord_failed = False
+                 can_halve: bool = False) -> tuple[StepReport, np.ndarray]:
+        """Passes until converged: (report, the converged x); the step is not accepted yet."""
         acc = self.acceleration
         acc.start_step()
         x = self._predict()
@@ -322,7 +318,7 @@ class CoupledSystem:
             misfit_prev = misfit
             if misfit < best[0]:
                 best = (misfit, x, hx)
-            if (chord and k == 1 and residual > self.settings.chord_above and self.stiffness is not None
+            if (k == 1 and residual > self.settings.chord_above and self.stiffness is not None
                     and self.chord_rest == 0 and self.contact):
                 model = self._model_chord(t, h, x, ys, s_state, impact)
                 if model is not None:
@@ -333,8 +329,7 @@ class CoupledSystem:
                 # squeeze film that built up within the step); IQN-ILS from the best pass so far
                 acc = self.acceleration
                 _, x, hx = best
-                self._chord_failed = True
-                self.chord_rest = self.settings.chord_rest
+                self.chord_rest = self.settings.chord_rest   # its halves, if it is halved, start without it
             if can_halve and len(residuals) == self.settings.lost_passes and min(residuals) > LOST:
                 # not one pass near the fixed point: a slider landing at metres per second goes microns into
                 # the disk within the step under any load the iteration has tried (10^7 N of contact from the
