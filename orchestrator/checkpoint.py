@@ -61,7 +61,7 @@ class Checkpoints:
             "history": [np.array(x) for x in system.history],
             "acceleration": system.acceleration,
             "master": {"contact": system.contact, "impact_steps": system.impact_steps,
-                       "halved_steps": system.halved_steps, "stiffness": system.stiffness,
+                       "halved_steps": system.halved_steps,
                        "chord_steps": system.chord_steps, "chord_rest": system.chord_rest,
                        "passes": system.passes},
             "recorder": {"names": recorder.names, "units": recorder.units, "data": recorder.data.copy()},

@@ -136,8 +136,6 @@ class CoupledSystem:
         chord = settings.mode == "strong" and np.isfinite(settings.chord_above)
         self._b_stiffness = bearing.refs(STIFFNESS_NAMES) if chord and all(
             name in bearing.variables for name in STIFFNESS_NAMES) else None
-        #: the bearing's stiffness K (3x3, SI) at the end of the last accepted step, for the model chord
-        self.stiffness = None
         #: steps (and sub-steps) iterated by the model chord
         self.chord_steps = 0
         #: every pass made, those of attempts abandoned for a halving included
@@ -176,7 +174,6 @@ class CoupledSystem:
         s.set_reals(self._s_in, x0)
         s.exit_initialization()
         self.history = [x0]
-        self.stiffness = self._read_stiffness()
         preload = max(abs(static_load["static.preload"]), 1e-6)
         self._x_scale = np.array([preload, preload * self.slider_length, preload * self.slider_length,
                                   preload, preload])
@@ -223,9 +220,10 @@ class CoupledSystem:
             return None
         return self.bearing.get_reals(self._b_stiffness, STIFFNESS_NAMES).reshape(3, 3)
 
-    def _model_chord(self, t: float, h: float, x: np.ndarray, ys: np.ndarray, s_state,
-                     impact: bool) -> acceleration.ModelChord | None:
-        """The chord strategy on the model Jacobian G of the step (module docstring), in scaled variables.
+    def _model_chord(self, t: float, h: float, x: np.ndarray, ys: np.ndarray, s_state, impact: bool,
+                     stiffness: np.ndarray) -> acceleration.ModelChord | None:
+        """The chord strategy on the model Jacobian G of the step (module docstring), in scaled variables;
+        ``stiffness`` is the bearing's K at the step's start.
 
         The structure's compliance S = d(outputs)/dx comes from one extra structure step per input from
         the saved state, ``ys`` being the outputs at ``x``; the structure is left at the last of them (each
@@ -235,7 +233,7 @@ class CoupledSystem:
             self.structure.set_state(s_state)
             S[:, j] = (self._structure_step(t, h, x + dx * np.eye(x.size)[j], impact) - ys) / dx
         closed = [self.ramp.stiffness if self.ramp.enabled and gap < 0.0 else 0.0 for gap in ys[6:8]]
-        G = np.vstack([-self.stiffness @ S[:3], -np.diag(closed) @ S[6:8]])
+        G = np.vstack([-stiffness @ S[:3], -np.diag(closed) @ S[6:8]])
         try:
             return acceleration.ModelChord(G * self._x_scale[None, :] / self._x_scale[:, None])
         except np.linalg.LinAlgError:
@@ -292,6 +290,8 @@ class CoupledSystem:
         acc = self.acceleration
         acc.start_step()
         x = self._predict()
+        # the bearing's K at the step's start (the end of the last accepted step), where the chord may serve it
+        stiffness = self._read_stiffness() if self.contact and self.chord_rest == 0 else None
         attitude_prev = None
         residual = np.inf
         residuals: list[float] = []
@@ -318,9 +318,8 @@ class CoupledSystem:
             misfit_prev = misfit
             if misfit < best[0]:
                 best = (misfit, x, hx)
-            if (k == 1 and residual > self.settings.chord_above and self.stiffness is not None
-                    and self.chord_rest == 0 and self.contact):
-                model = self._model_chord(t, h, x, ys, s_state, impact)
+            if k == 1 and residual > self.settings.chord_above and stiffness is not None:
+                model = self._model_chord(t, h, x, ys, s_state, impact, stiffness)
                 if model is not None:
                     acc = model
                     self.chord_steps += 1
@@ -354,6 +353,5 @@ class CoupledSystem:
     def _accept(self, x: np.ndarray, impact: bool) -> None:
         self.history = [self.history[-1], x]
         self.contact = self._in_contact()
-        self.stiffness = self._read_stiffness()
         self.impact_steps += int(impact)
         self.chord_rest = max(self.chord_rest - 1, 0)

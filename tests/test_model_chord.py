@@ -158,7 +158,7 @@ def test_a_bearing_without_stiffness_outputs_keeps_iqn_ils():
                  {}, {})
     for k in range(5):
         system.step(k * 1e-6, 1e-6)
-    assert system.stiffness is None and system.chord_steps == 0 and isinstance(system.acceleration, IQNILS)
+    assert system._read_stiffness() is None and system.chord_steps == 0 and isinstance(system.acceleration, IQNILS)
 
 
 def test_chord_settings_are_checked():
