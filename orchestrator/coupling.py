@@ -26,9 +26,9 @@ step's iteration, so each pass is the same smooth map.
 
 **Model chord.** A step that starts in head-disk contact and whose first pass leaves a relative
 residual above ``chord_above`` (the slider held at ~1 nm by contact and attraction) is far from
-its solution,
-and there the coupling map is stiff: a micronewton of load moves the slider by a picometre-order
-amount that changes the asperity force by millinewtons (gain ~300 per pass at 1.3 nm in case II).
+its solution, and there the coupling map is stiff: a micronewton of load moves the slider by a
+picometre-order amount that changes the asperity force by millinewtons (gain ~300 per pass at
+1.3 nm in case II).
 IQN-ILS has no usable history for such a step and relaxes blindly. The master then iterates it
 with the chord method (acceleration.ModelChord) on the model Jacobian
 

@@ -1,14 +1,15 @@
 """The master's model chord (orchestrator/coupling.py, acceleration.ModelChord).
 
 References: (1) a linear fixed point, which the chord on the exact Jacobian reaches in one update;
-(2) the same run iterated by IQN-ILS alone (``chord_above = inf``) with a tolerance 1000 times
-tighter, which the model chord must reproduce while taking fewer passes. The problem is the one
+(2) the monolithic solution of the same integrator (each step's load solved directly by brentq),
+which the model chord must reproduce while taking fewer passes than IQN-ILS alone
+(``chord_above = inf``). The problem is the one
 that made the chord necessary: a slider pressed onto the disk by its preload and held there by a
 stiff repulsion (the case II slider trapped at 1.2 nm), where one microsecond step has a fixed-point
 gain of ~200 and IQN-ILS starts every step with a blind relaxation. Stand-in FMUs
 (tests/test_impact_steps.py's calls): a rigid 0.6 mg slider under a sinusoidal base excitation,
-and a bearing F = P exp(-(h - h0)/lambda) that reports its stiffness K = F/lambda as
-``bearing.K_11`` like the Reynolds bearing.
+and a bearing whose force F = P exp(-(h - h0)/lambda) is all contact, reporting its stiffness
+K = F/lambda as ``bearing.K_11`` like the Reynolds bearing.
 """
 from __future__ import annotations
 
