@@ -21,7 +21,7 @@ Scenarios (both on the FMU's default grid and HDI models):
   0.3 um, h/64 (15.6 ns) above 60 nm, h/256 (3.9 ns) through the impact and 6 steps at rest, then h/64, h/16
   and h at rest (the following nominal steps), 5 passes per step.
 
-Per accepted step (all passes together): wall time, factorizations (SuperLU splu calls), residual evaluations,
+Per accepted step (all passes together): wall time, factorizations (FilmBearing.factorize calls), residual evaluations,
 Jacobian assemblies, triangular-solve pairs (chord and GMRES iterations + 3 per factorization for the step
 sensitivity), Euler fallbacks, and the step time over one triangular-solve pair of that grid's Jacobian
 (medians over the steps of a scenario, and totals, then medians over the repeats; the JSON keeps these
@@ -41,14 +41,11 @@ import json
 import math
 import statistics
 import time
-import types
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
-from fmus.airbearing.reynolds import dynamic
 from fmus.airbearing.reynolds.dynamic import (FilmBearing, TransientBearing, TransientConvergenceError,
                                               TransientSettings, static_equilibrium)
 from fmus.airbearing.reynolds.hdi import GreenwoodWilliamson, HdiModel, Intermolecular
@@ -74,7 +71,7 @@ VARIANTS = {
 
 
 class _Counts:
-    """Counts splu calls, triangular-solve pairs and residual evaluations of one TransientBearing."""
+    """Counts factorizations, triangular-solve pairs and residual evaluations of one TransientBearing."""
 
     def __init__(self):
         self.factorizations = self.solves = self.residuals = self.jacobians = 0
@@ -94,26 +91,29 @@ class _CountedLU:
 
 
 def instrument(tb: TransientBearing) -> _Counts:
-    """Count the expensive calls of ``tb`` (its module's splu, its bearing's residual_jacobian)."""
+    """Count the expensive calls of ``tb`` (its bearing's factorize and residual_jacobian); undo with
+    :func:`uninstrument`."""
     counts = _Counts()
-
-    def splu(*args, **kwargs):
-        counts.factorizations += 1
-        return _CountedLU(spla.splu(*args, **kwargs), counts)
-
-    dynamic.spla = types.SimpleNamespace(splu=splu, gmres=spla.gmres, LinearOperator=spla.LinearOperator)
     bearing = tb.bearing
-    original = type(bearing).residual_jacobian
+    residual_jacobian, factorize = type(bearing).residual_jacobian, type(bearing).factorize
 
-    def residual_jacobian(P, H_face, H_cell, time_term=None, jacobian=True):
+    def counted_factorize(J):
+        counts.factorizations += 1
+        return _CountedLU(factorize(bearing, J), counts)
+
+    def counted_residual_jacobian(P, H_face, H_cell, time_term=None, jacobian=True):
         if jacobian:
             counts.jacobians += 1
         else:
             counts.residuals += 1
-        return original(bearing, P, H_face, H_cell, time_term, jacobian)
+        return residual_jacobian(bearing, P, H_face, H_cell, time_term, jacobian)
 
-    bearing.residual_jacobian = residual_jacobian
+    bearing.factorize, bearing.residual_jacobian = counted_factorize, counted_residual_jacobian
     return counts
+
+
+def uninstrument(tb: TransientBearing) -> None:
+    del tb.bearing.factorize, tb.bearing.residual_jacobian
 
 
 # ---------------------------------------------------------------------- scenarios
@@ -203,7 +203,7 @@ def solve_pair_time(tb: TransientBearing, state, dt: float) -> float:
     Hf, Hc, _ = b.spacing_fields(Attitude.from_array(state.attitude))
     term = TimeTerm(b.sigma, 1.5 / (b.conditions.omega * dt), np.zeros(b.shape))
     R, J = type(b).residual_jacobian(b, state.P, Hf, Hc, term)
-    lu = spla.splu(J, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+    lu = type(b).factorize(b, J)
     times = []
     for _ in range(50):
         t1 = time.perf_counter()
@@ -256,7 +256,7 @@ def main() -> None:
                 records = replay(tb, counts, tb.start(Attitude.from_array(a0), P0), schedule, passes,
                                  args.f0, args.rho)
                 raw[variant][name].append(records)
-                del bearing.residual_jacobian
+                uninstrument(tb)
             pairs[name].append(solve_pair_time(probe, probe.start(Attitude.from_array(a0), P0), schedule[0][0]))
             print(f"repeat {rep + 1}/{args.repeats} {name} done", flush=True)
     result = {"grid": list(args.grid), "unknowns": bearing.n_unknowns, "repeats": args.repeats,

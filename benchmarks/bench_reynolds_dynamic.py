@@ -32,10 +32,9 @@ import time
 from pathlib import Path
 
 import numpy as np
-import scipy.sparse.linalg as spla
 
-from bench_bearing_landing import flying_schedule, instrument, replay
-from fmus.airbearing.reynolds import Attitude, OperatingConditions, dynamic, load_design
+from bench_bearing_landing import flying_schedule, instrument, replay, uninstrument
+from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
 from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, static_equilibrium
 from fmus.airbearing.reynolds.hdi import HdiModel
 from fmus.airbearing.reynolds.reynolds import TimeTerm
@@ -57,7 +56,7 @@ def _timings(bearing, state, dt: float) -> dict:
     factor_times, solve_times, residual_times = [], [], []
     for _ in range(5):
         t1 = time.perf_counter()
-        lu = spla.splu(J, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        lu = type(bearing).factorize(bearing, J)
         factor_times.append(time.perf_counter() - t1)
     for _ in range(50):
         t1 = time.perf_counter()
@@ -67,7 +66,7 @@ def _timings(bearing, state, dt: float) -> dict:
         type(bearing).residual_jacobian(bearing, P, Hf, Hc, term, jacobian=False)
         residual_times.append(time.perf_counter() - t1)
     return {"triangular_solve_pair_s": statistics.median(solve_times), "factorization_s": statistics.median(factor_times),
-            "residual_evaluation_s": statistics.median(residual_times), "lu_nonzeros": int(lu.L.nnz + lu.U.nnz)}
+            "residual_evaluation_s": statistics.median(residual_times), "lu_nonzeros": lu.nnz}
 
 
 def _coupled_steps(tb, state, schedule, passes: int) -> list[float]:
@@ -130,8 +129,7 @@ def step_cost(grid: tuple[int, int], repeats: int = 3, passes: int = 3, steps: i
     tb = TransientBearing(bearing, hdi)
     counts = instrument(tb)
     records = replay(tb, counts, tb.start(eq.attitude, eq.P), schedule, passes, 0.2, 0.1)
-    del bearing.residual_jacobian
-    dynamic.spla = spla
+    uninstrument(tb)
     for key in ("residuals", "jacobians", "solve_pairs", "factorizations"):
         out[f"coupled_{key}_per_step_mean"] = sum(r[key] for r in records) / len(records)
         out[f"coupled_{key}_per_step_median"] = statistics.median(r[key] for r in records)

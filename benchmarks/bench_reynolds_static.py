@@ -23,7 +23,6 @@ if "--blas-threads" in sys.argv[:-1]:  # must happen before numpy is imported
     os.environ["OPENBLAS_NUM_THREADS"] = sys.argv[sys.argv.index("--blas-threads") + 1]
 
 import numpy as np  # noqa: E402
-import scipy.sparse.linalg as spla  # noqa: E402
 
 from fmus.airbearing.reynolds import (AirBearing, Attitude, OperatingConditions, StaticSolver,  # noqa: E402
                                       load_design, static_targets)
@@ -52,7 +51,7 @@ def bench_grid(design, cond, grid, repeats):
     H_face, H_cell, _ = bearing.spacing_fields(att)
     P = st.pressure.P.ravel()
     t_asm, (R, J) = median_time(lambda: bearing.residual_jacobian(P, H_face, H_cell), 5 * repeats)
-    t_fac, lu = median_time(lambda: spla.splu(J, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True}),
+    t_fac, lu = median_time(lambda: bearing.factorize(J),
                             5 * repeats)
     t_sol, _ = median_time(lambda: lu.solve(R), 5 * repeats)
 
@@ -69,7 +68,7 @@ def bench_grid(design, cond, grid, repeats):
     t_warm, wsol = median_time(warm, repeats)
     return {
         "grid": list(grid), "unknowns": bearing.n_unknowns, "jacobian_nnz": int(J.nnz),
-        "lu_fill_nnz": int(lu.L.nnz + lu.U.nnz),
+        "lu_fill_nnz": lu.nnz,
         "static_solve_s": t_static, "broyden_iterations": st.iterations, "pressure_solves": st.pressure_solves,
         "flying_height_nm": att.flying_height * 1e9, "pitch_urad": att.pitch * 1e6, "roll_urad": att.roll * 1e6,
         "assembly_s": t_asm, "factorization_s": t_fac, "back_substitution_s": t_sol,

@@ -9,14 +9,12 @@ import copy
 import math
 from dataclasses import replace
 import pickle
-from types import SimpleNamespace
 
 import numpy as np
 import pytest
 from scipy.optimize import brentq
 
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
-from fmus.airbearing.reynolds import dynamic as dynamic_module
 from fmus.airbearing.reynolds.dynamic import (FilmBearing, TransientBearing, TransientSettings, continuous_flow_factor,
                                               static_equilibrium)
 from fmus.airbearing.reynolds.flow_factor import get_flow_factor
@@ -380,14 +378,13 @@ def test_coupling_passes_from_one_state_share_the_factorization_and_repeat_bit_i
     state, a_end = _head_slap_start(tb)
     motion = a_end - state.attitude
     splu_calls = []
-    real = dynamic_module.spla
+    real = type(tb.bearing).factorize
 
-    def counting_splu(*args, **kwargs):
+    def counting_factorize(self, J):
         splu_calls.append(1)
-        return real.splu(*args, **kwargs)
+        return real(self, J)
 
-    monkeypatch.setattr(dynamic_module, "spla", SimpleNamespace(splu=counting_splu, gmres=real.gmres,
-                                                                LinearOperator=real.LinearOperator))
+    monkeypatch.setattr(type(tb.bearing), "factorize", counting_factorize)
     first = tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
     assert first.counters["refresh_anchored"] > state.counters.get("refresh_anchored", 0)
     calls_first = len(splu_calls)

@@ -10,6 +10,8 @@ import math
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
+import scipy.sparse.linalg as spla
 
 from fmus.airbearing.reynolds import (DEFAULT_DESIGN, DEFAULT_GRID, AirBearing, Attitude, OperatingConditions,
                                       StaticSolver, TimeTerm, design_from_dict, get_flow_factor, load_design,
@@ -160,6 +162,29 @@ def test_newton_jacobian_matches_finite_differences_of_residual():
         Rm, _ = b.residual_jacobian(P - eps * v, Hf, Hc, TimeTerm(b.sigma, 3.0, np.ones(b.shape)), jacobian=False)
         fd = (Rp - Rm) / (2 * eps)
         assert np.linalg.norm(J @ v[b.unknown.ravel()] - fd) < 1e-6 * np.linalg.norm(fd)
+
+
+def test_factorize_in_the_grid_order_solves_as_superlu_with_its_own_ordering():
+    """AirBearing.factorize (the minimum-degree order computed once per grid) against SuperLU ordering
+    the same Jacobian itself at the call: the solutions agree to round-off and the fill is the same;
+    a matrix of another pattern is refused."""
+    b = AirBearing(load_design(), OperatingConditions(), grid=(41, 35))
+    att = Attitude(11e-9, 105e-6, -3e-6)
+    sol = b.solve(att)
+    Hf, Hc, _ = b.spacing_fields(att)
+    rng = np.random.default_rng(3)
+    for alpha in (0.0, 3.0, 3e3):   # steady, and time-discrete Jacobians of long and short sub-steps
+        P = sol.P.ravel() * (1 + 0.02 * rng.standard_normal(sol.P.size))
+        _, J = b.residual_jacobian(P, Hf, Hc, TimeTerm(b.sigma, alpha, np.zeros(b.shape)))
+        rhs = rng.standard_normal(b.n_unknowns)
+        own = spla.splu(J, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        lu = b.factorize(J)
+        x = lu.solve(rhs)
+        assert np.linalg.norm(x - own.solve(rhs)) < 1e-12 * np.linalg.norm(x)
+        assert np.linalg.norm(J @ x - rhs) < 1e-10 * np.linalg.norm(rhs)
+        assert lu.nnz == own.L.nnz + own.U.nnz
+    with pytest.raises(ValueError, match="pattern"):
+        b.factorize(sp.eye(b.n_unknowns, format="csc"))
 
 
 def _direct_residual_jacobian(b, P, H, H_cell, term):

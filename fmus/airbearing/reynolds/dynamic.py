@@ -687,7 +687,7 @@ class TransientBearing:
         Hf, Hc, _ = b.spacing_fields(att)
         term = TimeTerm(b.sigma, jac.alpha, np.zeros(b.shape))
         _, J = b.residual_jacobian(jac.P, Hf, Hc, term)
-        lu = spla.splu(J, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        lu = b.factorize(J)
         dJdH = b.residual_spacing_derivative(jac.P, Hf)
         face_sens, cell_sens = b.film_sensitivities(att)
         n_all = jac.P.size
@@ -727,7 +727,7 @@ class TransientBearing:
         Hf, Hc, _ = b.spacing_fields(att)
         P = state.P
         _, J = b.residual_jacobian(P, Hf, Hc)
-        lu = spla.splu(J, permc_spec="MMD_AT_PLUS_A", options={"SymmetricMode": True})
+        lu = b.factorize(J)
         dJdH = b.residual_spacing_derivative(P, Hf)
         face_sens, cell_sens = b.film_sensitivities(att)
         n_all = P.size
