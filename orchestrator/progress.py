@@ -17,12 +17,13 @@ from tqdm import tqdm
 
 class RunProgress:
     def __init__(self, name: str, total: int, initial: int, enabled: bool = True, every_s: float = 60.0,
-                 stream=None):
+                 stream=None, position: int = 0):
         self.stream = stream if stream is not None else sys.stderr
         self.name, self.total, self.every_s = name, total, every_s
         tty = bool(getattr(self.stream, "isatty", lambda: False)())
         self.bar = tqdm(total=total, initial=initial, desc=f"case {name}", unit="step", file=self.stream,
-                        disable=not (enabled and tty), leave=False, mininterval=0.5)
+                        disable=not (enabled and tty), leave=False, mininterval=0.5,
+                        position=position)   # the bar's terminal line, when runs go side by side
         self.log = enabled and not tty
         self._started = self._last = time.perf_counter()
         self._passes = self._steps = self._halved = 0

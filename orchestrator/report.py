@@ -64,7 +64,7 @@ def comparison_rows(summaries: dict[str, dict]) -> list[tuple[str, str, str, str
             share = s["base_displacement_spindle_max_m"] / disk if disk else 0.0
             rows.append((name, "base share of the disk displacement", f"{share * 100:.0f} %", "> 70 %",
                          "✓" if share > paper["base_share_min"] else "✗"))
-        if "disk_displacement_reduction" in paper and "II" in summaries:
+        if "disk_displacement_reduction" in paper and summaries.get("II", {}).get("max_disk_displacement_m"):
             cut = 1.0 - disk / summaries["II"]["max_disk_displacement_m"]
             rows.append((name, "disk displacement cut by the ramp (vs II)", f"{cut * 100:.0f} %", "≈ 30 %",
                          _within(cut, paper["disk_displacement_reduction"])))

@@ -43,6 +43,7 @@ class RunSettings:
     ramp_stiffness: float = 1e5
     ramp_clearance: float = 180e-6
     progress: bool = True
+    progress_position: int = 0   # the terminal line of the progress bar (cases side by side, orchestrator/workers.py)
 
     def __post_init__(self):
         if not (math.isfinite(self.dt) and self.dt > 0.0):
@@ -109,7 +110,8 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
         clearance = recorder.names.index("bearing.min_clearance")
         stop = StopRequest(f"case {case.name}")
         try:
-            with stop, RunProgress(case.name, n_steps, first, settings.progress) as progress:
+            with stop, RunProgress(case.name, n_steps, first, settings.progress,
+                                   position=settings.progress_position) as progress:
                 for k in range(first, n_steps):
                     t = k * settings.dt
                     report = system.step(t, settings.dt)

@@ -33,6 +33,9 @@ def register(subparsers) -> None:
     p.add_argument("--ssp", default=None, metavar="PACKAGE.ssp",
                    help="run an SSP package (hddshock export-ssp, or one you edited): its FMUs, parameters and "
                         "default experiment, with our strong coupling; --t-end/--dt/--ramp-* still override")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="cases run side by side in N worker processes (default: one per core, at most one per "
+                        "case; 1: one after the other in this process)")
     p.add_argument("--checkpoint-every", type=int, default=None, metavar="N",
                    help="write DIR/<case>/checkpoint every N steps and at the end (for --resume)")
     p.add_argument("--resume", default=None, metavar="DIR",
@@ -46,10 +49,14 @@ def handle(args) -> int:
     from ..cases import select
     from ..coupling import CouplingSettings
     from ..errors import UsageError
-    from ..run import RunSettings, check_fmu, run_case
+    from ..run import RunSettings, check_fmu
+    from ..workers import default_workers, run_cases
 
     if args.checkpoint_every is not None and args.checkpoint_every < 1:
         raise UsageError(f"--checkpoint-every {args.checkpoint_every}: give a positive number of steps")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: give a positive number of processes (1: the cases one after "
+                         "the other)")
     if args.resume:
         from ..checkpoint import resume_run
 
@@ -100,15 +107,17 @@ def handle(args) -> int:
     from ..errors import RunError
     from ..study import write_study
 
+    workers = args.workers if args.workers is not None else default_workers(len(cases))
     failures = []
-    for case in cases:
-        try:
-            summary = run_case(case, structure, bearing, settings, Path(args.out),
-                               checkpoint_every=args.checkpoint_every or 0, **parameters)
-        except RunError as exc:  # its results so far are written; go on with the other cases
-            failures.append(str(exc))
-            continue
-        _report(summary, Path(args.out) / case.name)
+
+    def finished(case, outcome) -> None:
+        if isinstance(outcome, RunError):   # its results so far are written; the other cases go on
+            failures.append(str(outcome))
+        else:
+            _report(outcome, Path(args.out) / case.name)
+
+    run_cases(cases, structure, bearing, settings, Path(args.out), workers, on_finish=finished,
+              checkpoint_every=args.checkpoint_every or 0, **parameters)
     report = write_study(Path(args.out), [case.name for case in cases])
     if report:
         print(f"report: {report} (figures in {report.parent / 'figures'})", file=sys.stdout)

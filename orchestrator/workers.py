@@ -1,0 +1,170 @@
+"""Several cases of ``hddshock run`` side by side, one worker process per case.
+
+The cases share nothing but their FMU files and the output folder (each writes its own
+``<out>/<case>/``), so on a machine with two cores cases II and III of the study (about an hour
+each) run at the same time, and the study takes about as long as its longest case plus the
+shortest instead of the three one after the other. The pool is :class:`concurrent.futures.ProcessPoolExecutor` with
+*spawned* workers (no state of the parent's FMUs leaks into them); each worker runs
+:func:`orchestrator.run.run_case` exactly as the sequential loop does, so a case gives the same
+bit-identical time series either way.
+
+Stopping. A worker ignores Ctrl-C and SIGTERM while it waits for a case (a signal must not kill an
+idle worker: the pool would take that for a crash and terminate the others mid-step), and takes
+them with the run's own handling (orchestrator/interrupt.py) while it runs one. Ctrl-C in a
+terminal reaches every process of the group: the running cases finish their step, write their
+results and report "interrupted"; the parent cancels the cases not started and waits for the
+others. A SIGTERM sent to the parent alone (``kill PID``, a batch system) is passed on to the
+workers. Either way nothing computed is lost, and the command exits as an interrupted run.
+"""
+from __future__ import annotations
+
+import multiprocessing
+import os
+import signal
+import sys
+import threading
+from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
+from dataclasses import replace
+from pathlib import Path
+
+from tqdm import tqdm
+
+from .cases import Case
+from .errors import RunError
+from .run import RunSettings, run_case
+
+_STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+
+
+def available_cores() -> int:
+    """Cores this process may run on (the affinity mask where the system has one)."""
+    try:
+        return max(len(os.sched_getaffinity(0)), 1)
+    except AttributeError:   # not on Linux
+        return os.cpu_count() or 1
+
+
+def default_workers(n_cases: int) -> int:
+    """One worker per core, never more than there are cases."""
+    return max(1, min(n_cases, available_cores()))
+
+
+def run_cases(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path,
+              workers: int = 1, on_finish=None, **options) -> list[dict | Exception]:
+    """Run ``cases`` (``run_case`` with ``options``), ``workers`` at a time; per case, in order, its
+    summary or the RunError it failed with, each also handed to ``on_finish(case, outcome)`` as it
+    comes. KeyboardInterrupt once every case started has stopped and written its results, if a run
+    was interrupted."""
+    on_finish = on_finish or (lambda case, outcome: None)
+    if workers < 1:
+        raise ValueError(f"workers = {workers!r}: give at least 1")
+    if workers == 1 or len(cases) == 1:
+        outcomes: list[dict | Exception] = []
+        for case in cases:
+            try:
+                outcomes.append(run_case(case, structure_fmu, bearing_fmu, settings, out_dir, **options))
+            except RunError as exc:   # its results so far are written; go on with the other cases
+                outcomes.append(exc)
+            on_finish(case, outcomes[-1])
+        return outcomes
+    return _side_by_side(cases, structure_fmu, bearing_fmu, settings, out_dir, min(workers, len(cases)), on_finish,
+                         options)
+
+
+def _side_by_side(cases, structure_fmu, bearing_fmu, settings, out_dir, workers, on_finish, options):
+    """The pool's loop: a case is submitted only when a worker is free (a submitted case cannot be
+    withdrawn once the pool has queued it), none after a stop request."""
+    context = multiprocessing.get_context("spawn")
+    lock = context.RLock()   # one terminal line per progress bar (tqdm's lock across processes)
+    outcomes: list = [None] * len(cases)
+    waiting = list(range(len(cases)))
+    running: dict = {}
+    interrupted = False
+    with _ParentStop() as stop, ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
+                                                    initargs=(lock,)) as pool:
+        while waiting or running:
+            while waiting and len(running) < workers and not stop.requested:
+                i = waiting.pop(0)
+                running[pool.submit(_run_one, cases[i], structure_fmu, bearing_fmu,
+                                    replace(settings, progress_position=i), out_dir, options)] = i
+            if stop.requested:
+                interrupted = True
+                stop.forward()
+                for i in waiting:
+                    outcomes[i] = RunError(f"case {cases[i].name}: not started (the run was interrupted)")
+                    print(outcomes[i], file=sys.stderr, flush=True)
+                    on_finish(cases[i], outcomes[i])
+                waiting = []
+            if not running:
+                break
+            done, _ = wait(running, timeout=0.5, return_when=FIRST_COMPLETED)
+            for future in done:
+                i = running.pop(future)
+                try:
+                    outcomes[i] = future.result()
+                except KeyboardInterrupt:
+                    interrupted = True
+                    outcomes[i] = RunError(f"case {cases[i].name}: interrupted (results so far kept in "
+                                           f"{Path(out_dir) / cases[i].name})")
+                except RunError as exc:
+                    outcomes[i] = exc
+                on_finish(cases[i], outcomes[i])
+    if interrupted:
+        raise KeyboardInterrupt
+    return outcomes
+
+
+def _start_worker(lock) -> None:
+    """Pool initializer: share tqdm's lock; ignore stop signals until a case runs (module docstring)."""
+    tqdm.set_lock(lock)
+    for sig in _STOP_SIGNALS:
+        signal.signal(sig, signal.SIG_IGN)
+
+
+def _run_one(case, structure_fmu, bearing_fmu, settings, out_dir, options) -> dict:
+    """One case in a worker, with the default signal handlers the run's stop request takes over."""
+    signal.signal(signal.SIGINT, signal.default_int_handler)
+    signal.signal(signal.SIGTERM, signal.SIG_DFL)
+    try:
+        return run_case(case, structure_fmu, bearing_fmu, settings, out_dir, **options)
+    finally:
+        for sig in _STOP_SIGNALS:
+            signal.signal(sig, signal.SIG_IGN)
+
+
+class _ParentStop:
+    """The parent's Ctrl-C / SIGTERM while the workers run: noted, and passed on (SIGTERM only: a
+    terminal's Ctrl-C reaches the workers itself; passed on it would count as their second)."""
+
+    def __init__(self):
+        self.requested = False
+        self._terms = 0
+        self._forwarded = 0
+        self._previous: dict = {}
+
+    def __enter__(self) -> "_ParentStop":
+        if threading.current_thread() is threading.main_thread():
+            for sig in _STOP_SIGNALS:
+                self._previous[sig] = signal.signal(sig, self._on_signal)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        for sig, previous in self._previous.items():
+            signal.signal(sig, previous)
+
+    def _on_signal(self, signum, frame) -> None:
+        if not self.requested:
+            print("\nstopping: the running cases finish their step and keep their results; the cases not "
+                  "started are cancelled", file=sys.stderr, flush=True)
+        self.requested = True
+        self._terms += signum == signal.SIGTERM
+
+    def forward(self) -> None:
+        """Pass the SIGTERMs received so far on to the worker processes."""
+        while self._forwarded < self._terms:
+            self._forwarded += 1
+            for child in multiprocessing.active_children():
+                try:
+                    os.kill(child.pid, signal.SIGTERM)
+                except ProcessLookupError:
+                    pass

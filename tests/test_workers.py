@@ -1,0 +1,81 @@
+"""Cases side by side in worker processes (orchestrator/workers.py, ``hddshock run --workers``).
+
+References: the same cases run one after the other in this process (the time series must be
+bit-identical: each worker runs the same deterministic master), and the stop contract of
+orchestrator/interrupt.py (a stopped run keeps what it computed and says so in summary.json).
+"""
+from __future__ import annotations
+
+import json
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+from orchestrator.cli import main
+from orchestrator.workers import default_workers, run_cases
+
+
+def _run(built_fmus, out: Path, *args) -> int:
+    return main(["run", "--structure", str(built_fmus["structure"]), "--bearing", str(built_fmus["linear"]),
+                 "--out", str(out), *args])
+
+
+def test_side_by_side_cases_give_the_time_series_of_one_after_the_other(built_fmus, tmp_path, capsys):
+    # 60 us: case II's shock has not started, so the study's report must also cope with zero displacements
+    assert _run(built_fmus, tmp_path / "seq", "--t-end", "6e-5", "--workers", "1") == 0
+    assert _run(built_fmus, tmp_path / "par", "--t-end", "6e-5", "--workers", "2") == 0
+    out = capsys.readouterr().out
+    for case in ("I", "II", "III"):
+        seq, par = tmp_path / "seq" / case, tmp_path / "par" / case
+        assert (seq / "timeseries.csv").read_bytes() == (par / "timeseries.csv").read_bytes()
+        a, b = (json.loads((d / "summary.json").read_text()) for d in (seq, par))
+        for s in (a, b):
+            s.pop("wall_time_s")
+            s.pop("files")
+        assert a == b and a["status"] == "completed"
+        assert out.count(f"case {case} (") == 2   # each case reported once per run
+    assert (tmp_path / "par" / "report.md").exists()
+
+
+def test_default_workers_one_per_core_at_most_one_per_case():
+    assert default_workers(1) == 1
+    assert 1 <= default_workers(3) <= 3
+    with pytest.raises(ValueError, match="workers = 0"):
+        run_cases([], Path("s.fmu"), Path("b.fmu"), None, Path("."), workers=0)
+
+
+def test_bad_workers_gets_a_clear_error(capsys, tmp_path):
+    assert main(["run", "--workers", "0", "--out", str(tmp_path)]) == 2
+    assert "--workers 0: give a positive number" in capsys.readouterr().err
+
+
+@pytest.mark.skipif(not hasattr(signal, "SIGTERM") or os.name != "posix", reason="POSIX signals")
+def test_sigterm_to_the_parent_stops_the_running_cases_and_starts_no_other(built_fmus, tmp_path):
+    """``kill PID`` of the command: the two running cases stop after a step and keep their results
+    (status "interrupted"); the third, not started, leaves nothing; exit status 130."""
+    out = tmp_path / "stop"
+    cmd = [sys.executable, "-m", "orchestrator.cli", "run", "--structure", str(built_fmus["structure"]),
+           "--bearing", str(built_fmus["linear"]), "--t-end", "0.5", "--workers", "2", "--out", str(out)]
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while not ((out / "I").is_dir() and (out / "II").is_dir()) and time.monotonic() < deadline:
+            time.sleep(0.2)
+        time.sleep(3.0)   # both well inside their 500 000 steps
+        proc.send_signal(signal.SIGTERM)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        proc.kill()
+    assert proc.returncode == 130, err
+    for case in ("I", "II"):
+        summary = json.loads((out / case / "summary.json").read_text())
+        assert summary["status"] == "interrupted" and 0 < summary["t_reached_s"] < 0.5
+        rows = (out / case / "timeseries.csv").read_text().splitlines()
+        assert len(rows) == summary["steps"] + 2   # header, t = 0 and every step taken
+    assert not (out / "III").exists()
+    assert "case III: not started" in err
