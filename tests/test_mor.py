@@ -36,7 +36,6 @@ def check_reduced_against_full(full, red, H_full, freqs, f_modes, phi, f_high=10
     # static response exact: s = 0 expansion puts K^-1 B in the basis
     ys_full = static_response(full)
     ys_red = red.Cq @ np.linalg.solve(red.K, red.B)
-    scale = np.abs(ys_full).max()
     coupled = np.abs(ys_full) > 1e-12 * np.maximum(np.abs(ys_full).max(axis=0, keepdims=True),
                                                     np.abs(ys_full).max(axis=1, keepdims=True))
     rel = np.abs(ys_red - ys_full)[coupled] / np.abs(ys_full)[coupled]

@@ -21,7 +21,7 @@ from xml.etree import ElementTree as ET
 from fmpy import read_model_description
 from fmpy.ssp.ssd import find_components, read_ssd, read_ssv
 
-from orchestrator.cases import CASES, Case, Shock
+from orchestrator.cases import CASES, Shock
 from orchestrator.cli import main
 from orchestrator.coupling import CouplingSettings
 from orchestrator.errors import UsageError
