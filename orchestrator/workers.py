@@ -3,10 +3,10 @@
 The cases share nothing but their FMU files and the output folder (each writes its own
 ``<out>/<case>/``), so on a machine with two cores cases II and III of the study (about an hour
 each) run at the same time, and the study takes about as long as its longest case plus the
-shortest instead of the three one after the other. The pool is :class:`concurrent.futures.ProcessPoolExecutor` with
-*spawned* workers (no state of the parent's FMUs leaks into them); each worker runs
-:func:`orchestrator.run.run_case` exactly as the sequential loop does, so a case gives the same
-bit-identical time series either way.
+shortest instead of the three one after the other. The pool is
+:class:`concurrent.futures.ProcessPoolExecutor` with *spawned* workers (no state of the parent's
+FMUs leaks into them); each worker runs :func:`orchestrator.run.run_case` exactly as the
+sequential loop does, so a case gives the same bit-identical time series either way.
 
 Stopping. A worker ignores Ctrl-C and SIGTERM while it waits for a case (a signal must not kill an
 idle worker: the pool would take that for a crash and terminate the others mid-step), and takes
@@ -14,7 +14,9 @@ them with the run's own handling (orchestrator/interrupt.py) while it runs one. 
 terminal reaches every process of the group: the running cases finish their step, write their
 results and report "interrupted"; the parent cancels the cases not started and waits for the
 others. A SIGTERM sent to the parent alone (``kill PID``, a batch system) is passed on to the
-workers. Either way nothing computed is lost, and the command exits as an interrupted run.
+workers. Either way nothing computed is lost, and the command exits as an interrupted run. A
+second Ctrl-C (or SIGTERM) stops the running cases at once, inside their step, as it does for one
+run.
 """
 from __future__ import annotations
 
