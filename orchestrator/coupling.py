@@ -48,6 +48,14 @@ best pass, and the chord sits out the next ``chord_rest`` (20) accepted steps an
 (the halves of the step, if it is halved, among them). So it serves runs of steps like each
 other (the slider held on the disk), not the bounces between contacts, where the stiffness of
 the step before says little about the next.
+
+**Step memory.** A step that does not converge is redone as two half steps, recursively (down to
+h/256). The steps of a landing need such halvings one after the other, and each would first fail
+again at h, h/2, ... (four lost passes per level) and pay for bearing passes over the long steps.
+So a communication step starts split into 2^d equal sub-steps, d one less than the most halvings
+an accepted sub-step of the step before needed: the sub-steps grow back by 2 per step after an
+impact. Failed attempts leave no trace in the master, so where the steps need the same halvings
+the accepted sub-steps, and the results, are those without it (``step_memory = False``).
 """
 from __future__ import annotations
 
@@ -89,6 +97,7 @@ class CouplingSettings:
     chord_above: float = 1e-2         # first residual above which a step iterates by the model chord (inf: never)
     chord_rate: float = 0.5           # a chord contracting the misfit slower than this twice in a row gives up
     chord_rest: int = 20              # accepted (sub-)steps the chord sits out after it gave up on one
+    step_memory: bool = True          # a step starts with one halving less than the last accepted sub-step needed
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -149,8 +158,11 @@ class CoupledSystem:
         self.slider_length = slider_length
         self.acceleration = acceleration.make(settings.acceleration)
         self.history: list[np.ndarray] = []
-        #: communication steps that had to be split to converge
+        #: communication steps taken in more than one sub-step
         self.halved_steps = 0
+        #: halvings the next communication step starts with (step memory, module docstring)
+        self.start_depth = 0
+        self._deepest = 0   # the most halvings an accepted sub-step of the current step needed
 
     # -- start in equilibrium (docs/interface.md) ------------------------------------------
     def start(self, t0: float, t_end: float, static_load: dict, structure_parameters: dict,
@@ -213,7 +225,16 @@ class CoupledSystem:
             hx, _ = self._pass(t, h, self.history[-1], impact)
             self._accept(hx, impact)
             return StepReport(1, 0.0)
-        return self._strong_step(t, h)
+        d = self.start_depth
+        n = 2 ** d
+        self._deepest = 0
+        parts = [self._strong_step(t + i * h / n, h / n, d) for i in range(n)]
+        report = StepReport(sum(r.iterations for r in parts), max(r.residual for r in parts),
+                            sum(r.substeps for r in parts))
+        self.halved_steps += report.substeps > 1
+        if self.settings.step_memory:
+            self.start_depth = max(self._deepest - 1, 0)
+        return report
 
     def _read_stiffness(self) -> np.ndarray | None:
         if self._b_stiffness is None:
@@ -253,14 +274,14 @@ class CoupledSystem:
         b_state = self.bearing.get_state()
         try:
             try:
-                return self._converge(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
+                report = self._converge(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
+                self._deepest = max(self._deepest, depth)
+                return report
             except CouplingError:
                 if depth >= self.settings.max_halvings:
                     raise
             self.structure.set_state(s_state)
             self.bearing.set_state(b_state)
-            if depth == 0:
-                self.halved_steps += 1
             first = self._strong_step(t, h / 2, depth + 1)
             second = self._strong_step(t + h / 2, h / 2, depth + 1)
             return StepReport(first.iterations + second.iterations, max(first.residual, second.residual),

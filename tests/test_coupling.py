@@ -152,3 +152,31 @@ def test_a_step_an_fmu_discards_is_halved(built_fmus, tmp_path):
     got = read_csv(tmp_path / "halved" / "II" / "timeseries.csv")
     ref = monolithic(2e-4, 1e-6, SHORT)
     assert rel_error(got["disk.displacement"], ref["disk.displacement"][::2], ref["disk.displacement"]) < 1e-6
+
+
+def test_step_memory_starts_a_step_at_the_halving_its_predecessor_needed(built_fmus, tmp_path):
+    """A bearing that rejects (fmi2Discard) any step longer than 0.6 us, at dt = 2 us: every step is
+    taken as four quarters. Without step memory each step first fails at h and at both halves (three
+    lost passes); with it, every step after the first starts at the halves (two lost passes). The
+    accepted sub-steps are the same, and failed attempts change no master state, so the time series
+    must be bit-identical (reference: the run without step memory) with exactly 99 passes fewer."""
+    import dataclasses
+
+    from orchestrator.build import RECIPES, build_fmu
+
+    body = ('    def step(self, t, h):\n'
+            '        if h > 0.6e-6:\n'
+            '            raise self.STEP_REJECTIONS[0](f"step {h} longer than 0.6e-6 s")\n'
+            '        super().step(t, h)\n')
+    recipe = dataclasses.replace(RECIPES["linear"], identifier="QuarterBearing", class_body=body)
+    fussy = build_fmu(recipe, tmp_path / "fmu")
+    summaries, series = {}, {}
+    for memory in (False, True):
+        settings = RunSettings(t_end=2e-4, dt=2e-6, progress=False,
+                               coupling=CouplingSettings(tolerance=1e-10, step_memory=memory))
+        summaries[memory] = run_case(CASE, built_fmus["structure"], fussy, settings, tmp_path / str(memory))
+        series[memory] = (tmp_path / str(memory) / "II" / "timeseries.csv").read_bytes()
+    assert series[True] == series[False]
+    off, on = summaries[False]["coupling"], summaries[True]["coupling"]
+    assert off["halved_steps"] == on["halved_steps"] == 100
+    assert off["passes"] - on["passes"] == 99

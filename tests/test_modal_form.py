@@ -80,7 +80,11 @@ def test_the_structure_fmu_with_the_modal_form_runs_the_same_case(built_fmus, tm
     same time series to 1e-7 of the structure's displacement scale for lengths (the gap is a small
     difference of micrometre displacements) and of each column's peak otherwise: the rounding of the
     two coordinate systems (2e-8 seen here on the pitch, 1.6e-8 on the 828-DOF drive in
-    benchmarks/bench_structure_step.py), far below the coupling tolerance."""
+    benchmarks/bench_structure_step.py), far below the coupling tolerance. At 1e-12 the dense run
+    stalls on rounding in some steps and halves them (48 here, the modal run 1); the master's step
+    memory would carry those finer sub-steps into the following steps of that run only (2.8e-7 of the
+    scale apart then, the sub-steps' own discretization difference), so it is off here: the halvings
+    stay in the steps that stalled, and the comparison is of the two integrator forms."""
     from orchestrator.cases import Case, Shock
     from orchestrator.coupling import CouplingSettings
     from orchestrator.results import read_csv
@@ -88,7 +92,8 @@ def test_the_structure_fmu_with_the_modal_form_runs_the_same_case(built_fmus, tm
 
     case = Case("II", "aluminum base", "lumped-aluminum", ramp=False,
                 shock=Shock(amplitude_g=400.0, width=2e-4, start=0.0))
-    settings = RunSettings(t_end=3e-4, dt=1e-6, coupling=CouplingSettings(tolerance=1e-12), progress=False)
+    settings = RunSettings(t_end=3e-4, dt=1e-6, coupling=CouplingSettings(tolerance=1e-12, step_memory=False),
+                           progress=False)
     runs = {}
     for modal in (False, True):
         run_case(case, built_fmus["structure"], built_fmus["linear"], settings, tmp_path / str(modal),
