@@ -132,19 +132,23 @@ def test_a_step_that_does_not_converge_is_halved_and_the_run_goes_on(built_fmus,
     assert rel_error(got["disk.displacement"], fine["disk.displacement"], fine["disk.displacement"]) < 1e-3
 
 
-def test_a_step_an_fmu_discards_is_halved(built_fmus, tmp_path):
-    """A bearing that rejects (fmi2Discard) any step longer than 1.5 us: at dt = 2 us every step
-    is redone as two halves, and the run completes as a run at dt = 1 us would."""
+def _rejecting_bearing(folder: Path, identifier: str, longest: float) -> Path:
+    """The linear bearing FMU, built as ``identifier``, discarding (fmi2Discard) any step longer than ``longest`` s."""
     import dataclasses
 
     from orchestrator.build import RECIPES, build_fmu
 
     body = ('    def step(self, t, h):\n'
-            '        if h > 1.5e-6:\n'
-            '            raise self.STEP_REJECTIONS[0](f"step {h} longer than 1.5e-6 s")\n'
+            f'        if h > {longest!r}:\n'
+            f'            raise self.STEP_REJECTIONS[0](f"step {{h}} longer than {longest!r} s")\n'
             '        super().step(t, h)\n')
-    recipe = dataclasses.replace(RECIPES["linear"], identifier="FussyBearing", class_body=body)
-    fussy = build_fmu(recipe, tmp_path / "fmu")
+    return build_fmu(dataclasses.replace(RECIPES["linear"], identifier=identifier, class_body=body), folder)
+
+
+def test_a_step_an_fmu_discards_is_halved(built_fmus, tmp_path):
+    """A bearing that rejects (fmi2Discard) any step longer than 1.5 us: at dt = 2 us every step
+    is redone as two halves, and the run completes as a run at dt = 1 us would."""
+    fussy = _rejecting_bearing(tmp_path / "fmu", "FussyBearing", 1.5e-6)
     structure = built_fmus["structure"]
     settings = RunSettings(t_end=2e-4, dt=2e-6, progress=False, coupling=CouplingSettings(tolerance=1e-10))
     summary = run_case(CASE, structure, fussy, settings, tmp_path / "halved")
@@ -160,16 +164,7 @@ def test_step_memory_starts_a_step_at_the_halving_its_predecessor_needed(built_f
     lost passes); with it, every step after the first starts at the halves (two lost passes). The
     accepted sub-steps are the same, and failed attempts change no master state, so the time series
     must be bit-identical (reference: the run without step memory) with exactly 99 passes fewer."""
-    import dataclasses
-
-    from orchestrator.build import RECIPES, build_fmu
-
-    body = ('    def step(self, t, h):\n'
-            '        if h > 0.6e-6:\n'
-            '            raise self.STEP_REJECTIONS[0](f"step {h} longer than 0.6e-6 s")\n'
-            '        super().step(t, h)\n')
-    recipe = dataclasses.replace(RECIPES["linear"], identifier="QuarterBearing", class_body=body)
-    fussy = build_fmu(recipe, tmp_path / "fmu")
+    fussy = _rejecting_bearing(tmp_path / "fmu", "QuarterBearing", 0.6e-6)
     summaries, series = {}, {}
     for memory in (False, True):
         settings = RunSettings(t_end=2e-4, dt=2e-6, progress=False,
