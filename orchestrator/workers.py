@@ -1,7 +1,7 @@
 """Several cases of ``hddshock run`` side by side, one worker process per case.
 
 The cases share nothing but their FMU files and the output folder (each writes its own
-``<out>/<case>/``), so on a machine with two cores cases II and III of the study (about an hour
+``<out>/<case>/``), so on a machine with two cores cases II and III of the study (about half an hour
 each) run at the same time, and the study takes about as long as its longest case plus the
 shortest instead of the three one after the other. The pool is
 :class:`concurrent.futures.ProcessPoolExecutor` with *spawned* workers (no state of the parent's
