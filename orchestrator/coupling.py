@@ -97,7 +97,7 @@ class CouplingSettings:
     chord_above: float = 1e-2         # first residual above which a step iterates by the model chord (inf: never)
     chord_rate: float = 0.5           # a chord contracting the misfit slower than this twice in a row gives up
     chord_rest: int = 20              # accepted (sub-)steps the chord sits out after it gave up on one
-    step_memory: bool = True          # a step starts with one halving less than the last accepted sub-step needed
+    step_memory: bool = True          # a step starts with one halving less than the step before needed at most
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -127,6 +127,13 @@ class StepReport:
     iterations: int     # coupling passes, summed over sub-steps
     residual: float     # the largest converged residual
     substeps: int = 1   # > 1 when the step was halved to converge
+    depth: int = 0      # the most halvings one of its accepted sub-steps needed
+
+    @staticmethod
+    def combined(parts: list["StepReport"]) -> "StepReport":
+        """The report of a step taken as the sub-steps ``parts``."""
+        return StepReport(sum(r.iterations for r in parts), max(r.residual for r in parts),
+                          sum(r.substeps for r in parts), max(r.depth for r in parts))
 
 
 class CoupledSystem:
@@ -162,7 +169,6 @@ class CoupledSystem:
         self.halved_steps = 0
         #: halvings the next communication step starts with (step memory, module docstring)
         self.start_depth = 0
-        self._deepest = 0   # the most halvings an accepted sub-step of the current step needed
 
     # -- start in equilibrium (docs/interface.md) ------------------------------------------
     def start(self, t0: float, t_end: float, static_load: dict, structure_parameters: dict,
@@ -225,15 +231,11 @@ class CoupledSystem:
             hx, _ = self._pass(t, h, self.history[-1], impact)
             self._accept(hx, impact)
             return StepReport(1, 0.0)
-        d = self.start_depth
-        n = 2 ** d
-        self._deepest = 0
-        parts = [self._strong_step(t + i * h / n, h / n, d) for i in range(n)]
-        report = StepReport(sum(r.iterations for r in parts), max(r.residual for r in parts),
-                            sum(r.substeps for r in parts))
+        n = 2 ** self.start_depth
+        report = StepReport.combined([self._strong_step(t + i * h / n, h / n, self.start_depth) for i in range(n)])
         self.halved_steps += report.substeps > 1
         if self.settings.step_memory:
-            self.start_depth = max(self._deepest - 1, 0)
+            self.start_depth = max(report.depth - 1, 0)
         return report
 
     def _read_stiffness(self) -> np.ndarray | None:
@@ -275,17 +277,15 @@ class CoupledSystem:
         try:
             try:
                 report = self._converge(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
-                self._deepest = max(self._deepest, depth)
+                report.depth = depth
                 return report
             except CouplingError:
                 if depth >= self.settings.max_halvings:
                     raise
             self.structure.set_state(s_state)
             self.bearing.set_state(b_state)
-            first = self._strong_step(t, h / 2, depth + 1)
-            second = self._strong_step(t + h / 2, h / 2, depth + 1)
-            return StepReport(first.iterations + second.iterations, max(first.residual, second.residual),
-                              first.substeps + second.substeps)
+            return StepReport.combined([self._strong_step(t, h / 2, depth + 1),
+                                        self._strong_step(t + h / 2, h / 2, depth + 1)])
         finally:
             self.structure.free_state(s_state)
             self.bearing.free_state(b_state)
