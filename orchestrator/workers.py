@@ -24,7 +24,6 @@ import multiprocessing
 import os
 import signal
 import sys
-import threading
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
 from dataclasses import replace
 from pathlib import Path
@@ -33,6 +32,7 @@ from tqdm import tqdm
 
 from .cases import Case
 from .errors import RunError
+from .interrupt import StopRequest
 from .run import RunSettings, run_case
 
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
@@ -134,25 +134,14 @@ def _run_one(case, structure_fmu, bearing_fmu, settings, out_dir, options) -> di
             signal.signal(sig, signal.SIG_IGN)
 
 
-class _ParentStop:
-    """The parent's Ctrl-C / SIGTERM while the workers run: noted, and passed on (SIGTERM only: a
-    terminal's Ctrl-C reaches the workers itself; passed on it would count as their second)."""
+class _ParentStop(StopRequest):
+    """The parent's Ctrl-C / SIGTERM while the workers run (installed like the run's own stop request):
+    noted, never raised, and passed on (SIGTERM only: a terminal's Ctrl-C reaches the workers itself;
+    passed on it would count as their second)."""
 
     def __init__(self):
-        self.requested = False
-        self._terms = 0
-        self._forwarded = 0
-        self._previous: dict = {}
-
-    def __enter__(self) -> "_ParentStop":
-        if threading.current_thread() is threading.main_thread():
-            for sig in _STOP_SIGNALS:
-                self._previous[sig] = signal.signal(sig, self._on_signal)
-        return self
-
-    def __exit__(self, *exc) -> None:
-        for sig, previous in self._previous.items():
-            signal.signal(sig, previous)
+        super().__init__("the cases")
+        self._terms = self._forwarded = 0
 
     def _on_signal(self, signum, frame) -> None:
         if not self.requested:
