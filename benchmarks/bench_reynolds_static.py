@@ -51,8 +51,7 @@ def bench_grid(design, cond, grid, repeats):
     H_face, H_cell, _ = bearing.spacing_fields(att)
     P = st.pressure.P.ravel()
     t_asm, (R, J) = median_time(lambda: bearing.residual_jacobian(P, H_face, H_cell), 5 * repeats)
-    t_fac, lu = median_time(lambda: bearing.factorize(J),
-                            5 * repeats)
+    t_fac, lu = median_time(lambda: bearing.factorize(J), 5 * repeats)
     t_sol, _ = median_time(lambda: lu.solve(R), 5 * repeats)
 
     def cold():

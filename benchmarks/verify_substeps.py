@@ -39,7 +39,7 @@ import numpy as np  # noqa: E402
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design  # noqa: E402
 from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, TransientSettings  # noqa: E402
 from fmus.airbearing.reynolds.hdi import GreenwoodWilliamson, HdiModel, Intermolecular  # noqa: E402
-from fmus.airbearing.reynolds_slave import ReynoldsBearingSlave  # noqa: E402
+from bench_reynolds_dynamic import default_grid  # noqa: E402
 
 #: variant name -> TransientSettings keywords; the first is the reference
 VARIANTS = {
@@ -88,9 +88,8 @@ def main() -> None:
     parser.add_argument("--out", type=Path, default=Path(__file__).with_suffix(""))
     args = parser.parse_args()
     t, a = recorded_attitude(args.timeseries, *args.window)
-    starts = {v.name: v.start for v in ReynoldsBearingSlave.VARIABLES}
     design = load_design()
-    bearing = FilmBearing(design, OperatingConditions(), grid=(int(starts["grid.nx"]), int(starts["grid.ny"])))
+    bearing = FilmBearing(design, OperatingConditions(), grid=default_grid())
     hdi = HdiModel(design, bearing.cells, GreenwoodWilliamson(), Intermolecular())
     P0 = bearing.solve(Attitude.from_array(a[0])).P   # steady start: the window should begin in a calm moment
     runs = {}

@@ -377,34 +377,34 @@ def test_coupling_passes_from_one_state_share_the_factorization_and_repeat_bit_i
     tb = TransientBearing(tb0.bearing, tb0.hdi)
     state, a_end = _head_slap_start(tb)
     motion = a_end - state.attitude
-    splu_calls = []
+    factorize_calls = []
     real = type(tb.bearing).factorize
 
     def counting_factorize(self, J):
-        splu_calls.append(1)
+        factorize_calls.append(1)
         return real(self, J)
 
     monkeypatch.setattr(type(tb.bearing), "factorize", counting_factorize)
     first = tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
     assert first.counters["refresh_anchored"] > state.counters.get("refresh_anchored", 0)
-    calls_first = len(splu_calls)
+    calls_first = len(factorize_calls)
     assert first.counters["last_substeps"] == 3 and calls_first >= 3
     others = [tb.advance(state, Attitude.from_array(a_end + f * motion), 0.1e-6) for f in (0.02, -0.005, 0.001)]
-    assert len(splu_calls) == calls_first            # the other passes reuse the first pass's factorizations
+    assert len(factorize_calls) == calls_first            # the other passes reuse the first pass's factorizations
     off = tb.advance(state, Attitude.from_array(a_end + 0.1 * motion), 0.1e-6)
-    assert len(splu_calls) == calls_first
+    assert len(factorize_calls) == calls_first
     assert off.counters["newton_krylov_steps"] > first.counters.get("newton_krylov_steps", 0)
     tb.advance(state, Attitude.from_array(a_end + 0.2 * motion), 0.1e-6)
-    assert len(splu_calls) > calls_first
+    assert len(factorize_calls) > calls_first
     no_krylov = TransientBearing(tb0.bearing, tb0.hdi, TransientSettings(krylov_iterations=0))
     no_krylov.advance(state, Attitude.from_array(a_end), 0.1e-6)
-    calls_first = len(splu_calls)
+    calls_first = len(factorize_calls)
     no_krylov.advance(state, Attitude.from_array(a_end + 0.1 * motion), 0.1e-6)
-    assert len(splu_calls) > calls_first
-    calls_first = len(splu_calls)
+    assert len(factorize_calls) > calls_first
+    calls_first = len(factorize_calls)
     again = tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
     fresh = TransientBearing(tb0.bearing, tb0.hdi).advance(state, Attitude.from_array(a_end), 0.1e-6)
-    assert len(splu_calls) > calls_first            # the fresh instance rebuilt them
+    assert len(factorize_calls) > calls_first            # the fresh instance rebuilt them
     for repeat in (again, fresh):
         assert np.array_equal(repeat.P, first.P) and np.array_equal(repeat.PH, first.PH)
         assert repeat.counters == first.counters

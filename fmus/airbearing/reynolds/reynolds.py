@@ -24,10 +24,10 @@ scheme stays monotone; where diffusion dominates it is the central difference.
 Newton's method on the residual R_a = sum of outflows (+ time term), with the analytic Jacobian
 (including the derivatives of Q and of A through Gamma), a sparse LU factorization (SuperLU) per
 iteration, positivity-preserving damping and a backtracking line search. The sparsity pattern, the
-scatter maps and the fill-reducing order of the LU (``factorize``) are built once per grid, the spacing-only half-face factors once per spacing
-(FaceFilm), and the net outflow of the nodes is summed by slices of the half-face layout; the
-last factorization is kept (``factorization``) so linear solves at a converged state
-(sensitivities, damping, a transient step) reuse it.
+scatter maps and the fill-reducing order of the LU (``factorize``) are built once per grid, the
+spacing-only half-face factors once per spacing (FaceFilm), and the net outflow of the nodes is
+summed by slices of the half-face layout; the last factorization is kept (``factorization``) so
+linear solves at a converged state (sensitivities, damping, a transient step) reuse it.
 """
 from __future__ import annotations
 
