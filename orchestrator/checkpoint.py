@@ -17,7 +17,6 @@ state.pkl is a Python pickle: resume only checkpoints you wrote yourself.
 """
 from __future__ import annotations
 
-import hashlib
 import json
 import os
 import pickle
@@ -29,6 +28,7 @@ import numpy as np
 from .cases import Case, Shock
 from .coupling import CouplingSettings
 from .errors import UsageError
+from .fmu import file_sha256
 
 FOLDER = "checkpoint"
 VERSION = 1
@@ -81,7 +81,7 @@ class Checkpoints:
             if source.resolve() != target.resolve():
                 _write_atomically(target, source.read_bytes())
             self.description["fmus"][role] = str(target)
-            self.description["sha256"][role] = _sha256(target)
+            self.description["sha256"][role] = file_sha256(target)
         self._fmus_copied = True
 
 
@@ -105,7 +105,7 @@ class Checkpoint:
             raise UsageError(f"--resume {folder}: run.json and state.pkl are from different steps")
         for role in ("structure", "bearing"):
             path = Path(self.meta["fmus"][role])
-            if not path.is_file() or _sha256(path) != self.meta["sha256"][role]:
+            if not path.is_file() or file_sha256(path) != self.meta["sha256"][role]:
                 raise UsageError(f"--resume {folder}: the checkpoint's {role} FMU {path} is missing or changed")
 
     @property
@@ -162,7 +162,7 @@ def describe(case: Case, structure_fmu: Path, bearing_fmu: Path, settings, beari
         "settings": {"t_end": settings.t_end, "dt": settings.dt, "coupling": asdict(settings.coupling),
                      "ramp_stiffness": settings.ramp_stiffness, "ramp_clearance": settings.ramp_clearance},
         "fmus": {"structure": str(structure_fmu), "bearing": str(bearing_fmu)},
-        "sha256": {"structure": _sha256(Path(structure_fmu)), "bearing": _sha256(Path(bearing_fmu))},
+        "sha256": {"structure": file_sha256(Path(structure_fmu)), "bearing": file_sha256(Path(bearing_fmu))},
         "bearing_parameters": dict(bearing_parameters),
         "structure_parameters": dict(structure_parameters),
     }
@@ -187,10 +187,6 @@ def _serialized(fmu) -> bytes:
         return fmu.serialize_state(state)
     finally:
         fmu.free_state(state)
-
-
-def _sha256(path: Path) -> str:
-    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def _write_atomically(path: Path, data: bytes) -> None:

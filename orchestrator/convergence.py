@@ -1,20 +1,41 @@
 """Convergence of a shock case in the communication step and the coupling tolerance.
 
-Runs a case at (dt, tol), (dt/2, tol) and (dt, tol/10) and reports, for each summary value, the
-relative change from the base run:
+Runs a case at (dt, tol), (dt/2, tol) and (dt, tol/10), the *variants*, into
+``out/<case>/<variant>/<case>/``, and reports for each peak value of summary.json the relative
+change from the base run:
 
     change = |value(refined) - value(base)| / max(|value(base)|, floor)
 
-with floors that keep quantities crossing zero meaningful (1 nm for clearances, 1 mN for forces).
+with floors that keep quantities crossing zero meaningful (1 um for displacements, 1 nm for
+clearances, 1 mN for forces). The peaks are taken from the time series over the span both runs
+reached, so an interrupted variant is still compared up to where it got (``compared_until_s``).
 The defaults of ``hddshock run`` are the coarsest (dt, tol) whose changes stay below 2 %.
+
+Where the slider lands and bounces, two runs follow each other only so far (a landing is chaotic
+at the tolerance's scale, docs/study.md). ``agree_until_s`` is the time up to which the refined
+run's minimum clearance stays within AGREEMENT of the base run's (on the base run's times, the
+refined run interpolated linearly): peaks reached after it come from a different trajectory.
+
+Variants side by side: the runs are independent, so ``workers`` of them run at a time
+(orchestrator/workers.py). A variant whose folder already holds a completed run of the same
+case, FMUs, step, tolerance and end time is read instead of run again with ``reuse``: a study of
+hours can be assembled from runs made separately (``hddshock run --out ...``, ``--resume``).
 """
 from __future__ import annotations
 
+import json
+import math
+import time
 from dataclasses import replace
 from pathlib import Path
 
+import numpy as np
+
 from .cases import Case
-from .run import RunSettings, run_case
+from .fmu import file_sha256
+from .results import read_csv
+from .run import RunSettings, peak_values
+from .workers import Job, run_jobs
 
 QUANTITIES = {
     "max_disk_displacement_m": 1e-6,
@@ -25,31 +46,163 @@ QUANTITIES = {
     "base_displacement_spindle_max_m": 1e-6,
     "base_displacement_pivot_max_m": 1e-6,
 }
+VARIANTS = ("base", "half_dt", "tight_tolerance")
+#: the refined run's minimum clearance agrees with the base run's within this fraction of it, or 1 nm
+AGREEMENT = 0.02
+#: the 2 % criterion of the run defaults
+CRITERION = 0.02
 
 
 def relative_changes(base: dict, refined: dict) -> dict[str, float]:
     return {q: abs(refined[q] - base[q]) / max(abs(base[q]), floor) for q, floor in QUANTITIES.items()}
 
 
-def study(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path) -> dict:
-    """Base, half-step and tenth-tolerance runs of ``case``; returns summaries and changes."""
-    variants = {
+def variant_settings(settings: RunSettings) -> dict[str, RunSettings]:
+    """The three runs of the study."""
+    return {
         "base": settings,
         "half_dt": replace(settings, dt=settings.dt / 2),
         "tight_tolerance": replace(settings, coupling=replace(settings.coupling,
                                                               tolerance=settings.coupling.tolerance / 10)),
     }
-    summaries = {name: run_case(case, structure_fmu, bearing_fmu, s, out_dir / name) for name, s in variants.items()}
-    return {
-        "case": case.name,
-        "dt_s": settings.dt,
-        "tolerance": settings.coupling.tolerance,
-        "summaries": {name: {q: s[q] for q in QUANTITIES} | {"mean_iterations": s["coupling"]["mean_iterations"],
-                                                              "wall_time_s": s["wall_time_s"]}
-                      for name, s in summaries.items()},
-        "changes": {name: relative_changes(summaries["base"], summaries[name]) for name in ("half_dt", "tight_tolerance")},
-    }
+
+
+def reusable(folder: Path, case: Case, settings: RunSettings, structure_fmu: Path, bearing_fmu: Path) -> dict | None:
+    """The summary of the completed run in ``folder`` when it is the run ``settings`` asks for, else None."""
+    path = folder / "summary.json"
+    if not path.is_file():
+        return None
+    try:
+        summary = json.loads(path.read_text())
+    except json.JSONDecodeError:
+        return None
+    same = (summary.get("status") == "completed" and summary.get("case") == case.name
+            and summary.get("dt_s") == settings.dt and summary.get("t_end_s") == settings.t_end
+            and summary.get("coupling", {}).get("tolerance") == settings.coupling.tolerance
+            and summary.get("coupling", {}).get("mode") == settings.coupling.mode
+            and summary.get("fmu_sha256") == {"structure": file_sha256(structure_fmu), "bearing": file_sha256(bearing_fmu)})
+    return summary if same else None
+
+
+def study(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path,
+          workers: int = 1, reuse: bool = False, checkpoint_every: int = 0, say=print) -> dict[str, dict]:
+    """Base, half-step and tenth-tolerance runs of ``cases``; per case its comparison (module docstring),
+    also written to ``out_dir/convergence.json`` and ``convergence.md``.
+
+    A variant that fails or is interrupted is compared up to where it got. On an interrupt the
+    comparison of what was computed is written before KeyboardInterrupt goes on."""
+    out_dir = Path(out_dir)
+    started = time.time()
+    jobs, reused = [], set()
+    for case in cases:
+        for name, s in variant_settings(settings).items():
+            folder = out_dir / case.name / name
+            if reuse and reusable(folder / case.name, case, s, structure_fmu, bearing_fmu) is not None:
+                say(f"case {case.name} {name}: reusing the completed run in {folder / case.name}")
+                reused.add((case.name, name))
+            else:
+                jobs.append(Job(case, replace(s, progress_label=f"{case.name} {name}"), folder))
+    try:
+        run_jobs(jobs, structure_fmu, bearing_fmu, workers, checkpoint_every=checkpoint_every)
+    finally:
+        results = {}
+        for case in cases:
+            runs = {}
+            for name in VARIANTS:   # the runs reused or written now; a folder's older run is not this study's
+                folder = out_dir / case.name / name / case.name
+                summary = folder / "summary.json"
+                if (case.name, name) in reused or (summary.is_file() and summary.stat().st_mtime >= started):
+                    runs[name] = folder
+            results[case.name] = compare(case, runs, settings)
+        _write(out_dir, results)
+    return results
+
+
+def compare(case: Case, runs: dict[str, Path], settings: RunSettings) -> dict:
+    """The comparison of one case's variants from the time series in the folders ``runs`` (variant -> run
+    folder; a variant missing there was not run)."""
+    summaries = {name: json.loads((folder / "summary.json").read_text()) for name, folder in runs.items()}
+    result = {"case": case.name, "dt_s": settings.dt, "tolerance": settings.coupling.tolerance,
+              "status": {name: summaries[name]["status"] if name in runs else "not run" for name in VARIANTS},
+              "summaries": {}, "changes": {}, "compared_until_s": {}, "agree_until_s": {}}
+    if "base" not in runs:
+        return result
+    series = {name: read_csv(folder / "timeseries.csv") for name, folder in runs.items()}
+    base = series["base"]
+    for name in VARIANTS:
+        if name not in series:
+            continue
+        refined = series[name]
+        until = min(base["time"][-1], refined["time"][-1])
+        values = _peaks(refined, until)
+        result["summaries"][name] = values | {"t_reached_s": float(refined["time"][-1]),
+                                              "mean_iterations": summaries[name]["coupling"]["mean_iterations"],
+                                              "wall_time_s": summaries[name]["wall_time_s"]}
+        if name != "base":
+            result["changes"][name] = relative_changes(_peaks(base, until), values)
+            result["compared_until_s"][name] = float(until)
+            result["agree_until_s"][name] = agree_until(base, refined)
+    return result
+
+
+def agree_until(base: dict, refined: dict) -> float:
+    """The last time (s) up to which the refined run's minimum clearance agrees with the base run's
+    (module docstring); the common end time if they agree throughout."""
+    t = base["time"]
+    t = t[t <= refined["time"][-1]]
+    c_base = base["bearing.min_clearance"][: t.size]
+    c_refined = np.interp(t, refined["time"], refined["bearing.min_clearance"])
+    off = np.flatnonzero(np.abs(c_refined - c_base) > np.maximum(AGREEMENT * np.abs(c_base), 1e-9))
+    return float(t[off[0] - 1] if off.size and off[0] > 0 else (t[0] if off.size else t[-1]))
 
 
 def worst_change(result: dict) -> float:
-    return max(max(c.values()) for c in result["changes"].values())
+    changes = [v for c in result["changes"].values() for v in c.values()]
+    return max(changes) if changes else math.nan
+
+
+def _peaks(series: dict, until: float) -> dict:
+    upto = slice(0, int(np.searchsorted(series["time"], until, side="right")))
+    return peak_values(lambda name: series[name], upto)
+
+
+def _write(out_dir: Path, results: dict) -> None:
+    out_dir.mkdir(parents=True, exist_ok=True)
+    (out_dir / "convergence.json").write_text(json.dumps(results, indent=2) + "\n")
+    (out_dir / "convergence.md").write_text(markdown(results))
+
+
+def markdown(results: dict) -> str:
+    """convergence.md: per case, each peak value in the three runs and its change, against the 2 % criterion."""
+    lines = ["# Convergence in the communication step and the coupling tolerance", "",
+             f"Change = |refined - base| / max(|base|, floor); criterion {CRITERION:.0%}. Peaks over the span "
+             "both runs reached; 'agree until': the refined run's minimum clearance within "
+             f"{AGREEMENT:.0%} (or 1 nm) of the base run's up to then.", ""]
+    for name, r in results.items():
+        lines += [f"## Case {name} (dt = {r['dt_s']:g} s, tolerance {r['tolerance']:g})", ""]
+        lines += ["| run | status | reached | compared to | agree until | passes/step | wall |", "|---|---|---|---|---|---|---|"]
+        for v in VARIANTS:
+            s = r["summaries"].get(v)
+            if s is None:
+                lines.append(f"| {v} | {r['status'][v]} | | | | | |")
+                continue
+            until = r["compared_until_s"].get(v)
+            agree = r["agree_until_s"].get(v)
+            lines.append(f"| {v} | {r['status'][v]} | {s['t_reached_s'] * 1e3:.4g} ms | "
+                         f"{'' if until is None else f'{until * 1e3:.4g} ms'} | "
+                         f"{'' if agree is None else f'{agree * 1e3:.4g} ms'} | "
+                         f"{_fmt(s.get('mean_iterations'), '.2f')} | {_fmt(s.get('wall_time_s'), '.0f', ' s')} |")
+        lines += ["", "| value | base | half dt | change | tolerance/10 | change |", "|---|---|---|---|---|---|"]
+        for q in QUANTITIES:
+            row = [q, _fmt(r["summaries"].get("base", {}).get(q), ".5g")]
+            for v in VARIANTS[1:]:
+                change = r["changes"].get(v, {}).get(q)
+                row += [_fmt(r["summaries"].get(v, {}).get(q), ".5g"),
+                        "" if change is None else f"{change:.2%} {'ok' if change < CRITERION else 'over'}"]
+            lines.append("| " + " | ".join(row) + " |")
+        lines.append("")
+    return "\n".join(lines)
+
+
+def _fmt(value, spec: str, unit: str = "") -> str:
+    return "" if value is None else f"{value:{spec}}{unit}"

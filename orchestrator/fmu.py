@@ -5,6 +5,7 @@ messages, so the user sees what the FMU said and at which time.
 """
 from __future__ import annotations
 
+import hashlib
 import math
 import shutil
 from pathlib import Path
@@ -26,6 +27,11 @@ class FmuError(RuntimeError):
 
 class FmuStepDiscarded(FmuError):
     """fmi2DoStep returned fmi2Discard: the FMU could not take the step; its state may be restored."""
+
+
+def file_sha256(path: str | Path) -> str:
+    """The SHA-256 of an FMU file (hex): what identifies a model build in checkpoints and summaries."""
+    return hashlib.sha256(Path(path).read_bytes()).hexdigest()
 
 
 def read_description(path: str | Path):

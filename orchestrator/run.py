@@ -18,7 +18,7 @@ from .cases import Case
 from .contract import require
 from .coupling import RAMP_FORCES, CoupledSystem, CouplingSettings
 from .errors import RunError, UsageError
-from .fmu import Fmu, FmuError, read_description
+from .fmu import Fmu, FmuError, file_sha256, read_description
 from .interrupt import StopRequest
 from .progress import RunProgress
 from .ramp import RampContact
@@ -44,6 +44,7 @@ class RunSettings:
     ramp_clearance: float = 180e-6
     progress: bool = True
     progress_position: int = 0   # the terminal line of the progress bar (cases side by side, orchestrator/workers.py)
+    progress_label: str = ""     # names the run in its progress bar and log lines (default: the case's name)
 
     def __post_init__(self):
         if not (math.isfinite(self.dt) and self.dt > 0.0):
@@ -110,7 +111,7 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
         clearance = recorder.names.index("bearing.min_clearance")
         stop = StopRequest(f"case {case.name}")
         try:
-            with stop, RunProgress(case.name, n_steps, first, settings.progress,
+            with stop, RunProgress(settings.progress_label or case.name, n_steps, first, settings.progress,
                                    position=settings.progress_position) as progress:
                 for k in range(first, n_steps):
                     t = k * settings.dt
@@ -138,6 +139,7 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     summary["coupling"]["passes"] = system.passes
     summary["bearing_fmu"] = str(bearing_fmu)
     summary["structure_fmu"] = str(structure_fmu)
+    summary["fmu_sha256"] = {"structure": file_sha256(structure_fmu), "bearing": file_sha256(bearing_fmu)}
     summary["files"] = {"timeseries": str(recorder.write_csv(folder / "timeseries.csv"))}
     write_json(folder / "summary.json", summary)
     if status == "interrupted":
@@ -147,8 +149,8 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     return summary
 
 
-def _maxima(col, upto: slice) -> dict:
-    """The peak values summary.json reports, over the samples ``upto``."""
+def peak_values(col, upto: slice) -> dict:
+    """The peak values summary.json reports, over the samples ``upto`` (``col(name)``: a recorded column)."""
     clearance = col("bearing.min_clearance")[upto]
     ramp_force = np.maximum(col("ramp.top_force"), col("ramp.bottom_force"))[upto]
     return {
@@ -184,12 +186,12 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
     if tilt > MAX_MODELLED_TILT:
         k = int(np.argmax(tilt_history > MAX_MODELLED_TILT))
         first = float(t[k])
-        modelled_span = _maxima(col, slice(0, k + 1))
+        modelled_span = peak_values(col, slice(0, k + 1))
         warnings.append(f"from t = {first * 1e3:.3f} ms the slider tilts up to {tilt * 1e3:.0f} mrad against the disk, "
                         f"beyond the {MAX_MODELLED_TILT * 1e3:.0f} mrad the linear structure (no gimbal limiters, no "
                         "dimple separation) and the small-angle spacing describe: later values are not physical "
                         "(summary.json modelled_span has the peaks up to then)")
-    peaks = _maxima(col, slice(None))
+    peaks = peak_values(col, slice(None))
     return {
         "case": case.name,
         "description": case.description,

@@ -25,7 +25,7 @@ import os
 import signal
 import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import replace
+from dataclasses import dataclass, replace
 from pathlib import Path
 
 from tqdm import tqdm
@@ -51,6 +51,19 @@ def default_workers(n_cases: int) -> int:
     return max(1, min(n_cases, available_cores()))
 
 
+@dataclass(frozen=True)
+class Job:
+    """One run of ``run_case``: its case, settings and output folder (it writes ``out_dir/<case>/``)."""
+
+    case: Case
+    settings: RunSettings
+    out_dir: Path
+
+    @property
+    def name(self) -> str:
+        return f"case {self.settings.progress_label or self.case.name}"
+
+
 def run_cases(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path,
               workers: int = 1, on_finish=None, **options) -> list[dict | Exception]:
     """Run ``cases`` (``run_case`` with ``options``), ``workers`` at a time; per case, in order, its
@@ -58,28 +71,40 @@ def run_cases(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, setting
     comes. KeyboardInterrupt once every case started has stopped and written its results, if a run
     was interrupted."""
     on_finish = on_finish or (lambda case, outcome: None)
+    return run_jobs([Job(case, settings, Path(out_dir)) for case in cases], structure_fmu, bearing_fmu, workers,
+                    lambda job, outcome: on_finish(job.case, outcome), **options)
+
+
+def run_jobs(jobs: list[Job], structure_fmu: Path, bearing_fmu: Path, workers: int = 1, on_finish=None,
+             **options) -> list[dict | Exception]:
+    """run_cases for runs that differ in more than their case (a convergence study's variants): per job,
+    in order, its summary or its RunError, each handed to ``on_finish(job, outcome)`` as it comes."""
+    on_finish = on_finish or (lambda job, outcome: None)
     if workers < 1:
         raise ValueError(f"workers = {workers!r}: give at least 1")
-    if workers == 1 or len(cases) == 1:
+    if workers == 1 or len(jobs) <= 1:
         outcomes: list[dict | Exception] = []
-        for case in cases:
+        for job in jobs:
             try:
-                outcomes.append(run_case(case, structure_fmu, bearing_fmu, settings, out_dir, **options))
-            except RunError as exc:   # its results so far are written; go on with the other cases
+                outcomes.append(_run_job(job, structure_fmu, bearing_fmu, options))
+            except RunError as exc:   # its results so far are written; go on with the other jobs
                 outcomes.append(exc)
-            on_finish(case, outcomes[-1])
+            on_finish(job, outcomes[-1])
         return outcomes
-    return _side_by_side(cases, structure_fmu, bearing_fmu, settings, out_dir, min(workers, len(cases)), on_finish,
-                         options)
+    return _side_by_side(jobs, structure_fmu, bearing_fmu, min(workers, len(jobs)), on_finish, options)
 
 
-def _side_by_side(cases, structure_fmu, bearing_fmu, settings, out_dir, workers, on_finish, options):
-    """The pool's loop: a case is submitted only when a worker is free (a submitted case cannot be
+def _run_job(job: Job, structure_fmu, bearing_fmu, options) -> dict:
+    return run_case(job.case, structure_fmu, bearing_fmu, job.settings, job.out_dir, **options)
+
+
+def _side_by_side(jobs, structure_fmu, bearing_fmu, workers, on_finish, options):
+    """The pool's loop: a job is submitted only when a worker is free (a submitted job cannot be
     withdrawn once the pool has queued it), none after a stop request."""
     context = multiprocessing.get_context("spawn")
     lock = context.RLock()   # one terminal line per progress bar (tqdm's lock across processes)
-    outcomes: list = [None] * len(cases)
-    waiting = list(range(len(cases)))
+    outcomes: list = [None] * len(jobs)
+    waiting = list(range(len(jobs)))
     running: dict = {}
     interrupted = False
     with _ParentStop() as stop, ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,
@@ -87,15 +112,15 @@ def _side_by_side(cases, structure_fmu, bearing_fmu, settings, out_dir, workers,
         while waiting or running:
             while waiting and len(running) < workers and not stop.requested:
                 i = waiting.pop(0)
-                running[pool.submit(_run_one, cases[i], structure_fmu, bearing_fmu,
-                                    replace(settings, progress_position=i), out_dir, options)] = i
+                job = replace(jobs[i], settings=replace(jobs[i].settings, progress_position=i))
+                running[pool.submit(_run_one, job, structure_fmu, bearing_fmu, options)] = i
             if stop.requested:
                 interrupted = True
                 stop.forward()
                 for i in waiting:
-                    outcomes[i] = RunError(f"case {cases[i].name}: not started (the run was interrupted)")
+                    outcomes[i] = RunError(f"{jobs[i].name}: not started (the run was interrupted)")
                     print(outcomes[i], file=sys.stderr, flush=True)
-                    on_finish(cases[i], outcomes[i])
+                    on_finish(jobs[i], outcomes[i])
                 waiting = []
             if not running:
                 break
@@ -106,11 +131,11 @@ def _side_by_side(cases, structure_fmu, bearing_fmu, settings, out_dir, workers,
                     outcomes[i] = future.result()
                 except KeyboardInterrupt:
                     interrupted = True
-                    outcomes[i] = RunError(f"case {cases[i].name}: interrupted (results so far kept in "
-                                           f"{Path(out_dir) / cases[i].name})")
+                    outcomes[i] = RunError(f"{jobs[i].name}: interrupted (results so far kept in "
+                                           f"{jobs[i].out_dir / jobs[i].case.name})")
                 except RunError as exc:
                     outcomes[i] = exc
-                on_finish(cases[i], outcomes[i])
+                on_finish(jobs[i], outcomes[i])
     if interrupted:
         raise KeyboardInterrupt
     return outcomes
@@ -123,12 +148,12 @@ def _start_worker(lock) -> None:
         signal.signal(sig, signal.SIG_IGN)
 
 
-def _run_one(case, structure_fmu, bearing_fmu, settings, out_dir, options) -> dict:
-    """One case in a worker, with the default signal handlers the run's stop request takes over."""
+def _run_one(job, structure_fmu, bearing_fmu, options) -> dict:
+    """One job in a worker, with the default signal handlers the run's stop request takes over."""
     signal.signal(signal.SIGINT, signal.default_int_handler)
     signal.signal(signal.SIGTERM, signal.SIG_DFL)
     try:
-        return run_case(case, structure_fmu, bearing_fmu, settings, out_dir, **options)
+        return _run_job(job, structure_fmu, bearing_fmu, options)
     finally:
         for sig in _STOP_SIGNALS:
             signal.signal(sig, signal.SIG_IGN)

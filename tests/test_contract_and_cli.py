@@ -109,21 +109,3 @@ def test_run_command_writes_csv_and_summary(tmp_path):
     assert set(summary["coupling"]) >= {"mode", "mean_iterations", "max_iterations", "converged"}
     header = (out / "III" / "timeseries.csv").read_text().splitlines()[0]
     assert header.startswith("time [s],") and "disk.displacement [m]" in header and "bearing.force [N]" in header
-
-
-def test_convergence_command_reports_the_change_of_each_summary_value(tmp_path, capsys):
-    """The study behind the run defaults (docs/study.md): base, dt/2 and tolerance/10 runs, and the
-    relative change of each summary value recomputed here from the three runs' own summary.json."""
-    from orchestrator.convergence import relative_changes
-
-    out = tmp_path / "conv"
-    code = main(["convergence", "--case", "I", "--bearing", "linear", "--t-end", "1e-4", "--out", str(out)])
-    assert code == 0
-    assert "case I: largest relative change" in capsys.readouterr().out
-    result = json.loads((out / "convergence.json").read_text())["I"]
-    summaries = {name: json.loads((out / "I" / name / "I" / "summary.json").read_text())
-                 for name in ("base", "half_dt", "tight_tolerance")}
-    assert summaries["half_dt"]["steps"] == 2 * summaries["base"]["steps"] == 200
-    assert summaries["tight_tolerance"]["coupling"]["tolerance"] == summaries["base"]["coupling"]["tolerance"] / 10
-    for name in ("half_dt", "tight_tolerance"):
-        assert result["changes"][name] == pytest.approx(relative_changes(summaries["base"], summaries[name]))

@@ -1,8 +1,6 @@
 """``hddshock convergence``: the communication-step and tolerance study behind the run defaults."""
 from __future__ import annotations
 
-import json
-import sys
 from pathlib import Path
 
 
@@ -13,32 +11,59 @@ def register(subparsers) -> None:
     p.add_argument("--case", default="all", help="I, II, III or all (default)")
     p.add_argument("--bearing", default="reynolds",
                    help="reynolds (default, as for run), quasistatic, linear, or the path of a bearing FMU")
+    p.add_argument("--structure", default=None, metavar="PATH.fmu",
+                   help="a structure FMU meeting docs/interface.md (default: ours)")
     p.add_argument("--t-end", type=float, default=5e-3, metavar="S")
     p.add_argument("--dt", type=float, default=1e-6, metavar="S")
     p.add_argument("--tolerance", type=float, default=1e-6)
     p.add_argument("--out", default="results/convergence", metavar="DIR")
+    p.add_argument("--workers", type=int, default=None, metavar="N",
+                   help="runs side by side in N worker processes (default: one per core, at most one per run)")
+    p.add_argument("--reuse", action="store_true",
+                   help="read a variant's completed run already in DIR/<case>/<variant>/ (same FMUs, step, "
+                        "tolerance and end time) instead of running it again")
+    p.add_argument("--checkpoint-every", type=int, default=0, metavar="N",
+                   help="each run writes its checkpoint every N steps (hddshock run --resume continues it; "
+                        "then --reuse)")
     p.set_defaults(func=handle)
 
 
 def handle(args) -> int:
-    from ..build import default_fmu, resolve_fmu
+    from ..build import resolve_fmu
     from ..cases import select
-    from ..convergence import study, worst_change
+    from ..convergence import VARIANTS, study, worst_change
     from ..coupling import CouplingSettings
+    from ..errors import UsageError
     from ..run import RunSettings, check_fmu
+    from ..workers import default_workers
 
     bearing = resolve_fmu(args.bearing, "--bearing")
-    structure = default_fmu("structure")
+    structure = resolve_fmu(args.structure or "structure", "--structure")
     check_fmu(bearing, "bearing")
-    settings = RunSettings(args.t_end, args.dt, CouplingSettings(tolerance=args.tolerance))
+    check_fmu(structure, "structure")
+    if args.workers is not None and args.workers < 1:
+        raise UsageError(f"--workers {args.workers}: give a positive number of processes (1: one run after the other)")
+    if args.checkpoint_every < 0:
+        raise UsageError(f"--checkpoint-every {args.checkpoint_every}: give a positive number of steps (0: none)")
+    try:
+        coupling = CouplingSettings(tolerance=args.tolerance)
+    except ValueError as exc:
+        raise UsageError(f"--tolerance: {exc}") from None
+    settings = RunSettings(args.t_end, args.dt, coupling)
+    cases = select(args.case)
     out = Path(args.out)
-    results = {}
-    for case in select(args.case):
-        result = study(case, structure, bearing, settings, out / case.name)
-        results[case.name] = result
-        print(f"case {case.name}: largest relative change {worst_change(result) * 100:.2f} % "
-              f"(half dt: {max(result['changes']['half_dt'].values()) * 100:.2f} %, "
-              f"tolerance/10: {max(result['changes']['tight_tolerance'].values()) * 100:.2f} %)", file=sys.stdout)
-    out.mkdir(parents=True, exist_ok=True)
-    (out / "convergence.json").write_text(json.dumps(results, indent=2) + "\n")
-    return 0
+    workers = args.workers if args.workers is not None else default_workers(len(cases) * len(VARIANTS))
+    results = study(cases, structure, bearing, settings, out, workers, args.reuse, args.checkpoint_every)
+    failed = False
+    for name, result in results.items():
+        changes = result["changes"]
+        parts = [f"{label}: {max(changes[v].values()) * 100:.2f} % to {result['compared_until_s'][v] * 1e3:.4g} ms"
+                 for v, label in (("half_dt", "half dt"), ("tight_tolerance", "tolerance/10")) if v in changes]
+        if not parts:
+            print(f"case {name}: nothing to compare ({', '.join(f'{v} {s}' for v, s in result['status'].items())})")
+            failed = True
+            continue
+        print(f"case {name}: largest relative change {worst_change(result) * 100:.2f} % ({', '.join(parts)})")
+        failed |= any(s != "completed" for s in result["status"].values())
+    print(f"written: {out / 'convergence.json'}, {out / 'convergence.md'}")
+    return 1 if failed else 0
