@@ -63,7 +63,8 @@ class Checkpoints:
             "master": {"contact": system.contact, "impact_steps": system.impact_steps,
                        "halved_steps": system.halved_steps,
                        "chord_steps": system.chord_steps, "chord_rest": system.chord_rest,
-                       "passes": system.passes, "start_depth": system.start_depth},
+                       "passes": system.passes, "start_depth": system.start_depth,
+                       "contact_force": system.contact_force, "contact_impulse": system.contact_impulse},
             "recorder": {"names": recorder.names, "units": recorder.units, "data": recorder.data.copy()},
         }
         _write_atomically(self.folder / "state.pkl", pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))

@@ -34,7 +34,7 @@ import numpy as np
 from .cases import Case
 from .fmu import file_sha256
 from .results import read_csv
-from .run import RunSettings, peak_values
+from .run import RunSettings, contact_events, peak_values
 from .workers import Job, run_jobs
 
 QUANTITIES = {
@@ -45,6 +45,8 @@ QUANTITIES = {
     "max_ramp_contact_force_N": 1e-3,
     "base_displacement_spindle_max_m": 1e-6,
     "base_displacement_pivot_max_m": 1e-6,
+    "head_disk_contact_impulse_Ns": 1e-8,      # runs that record coupling.contact_impulse
+    "max_contact_event_impulse_Ns": 1e-8,
 }
 VARIANTS = ("base", "half_dt", "tight_tolerance")
 #: the refined run's minimum clearance agrees with the base run's within this fraction of it, or 1 nm
@@ -54,7 +56,9 @@ CRITERION = 0.02
 
 
 def relative_changes(base: dict, refined: dict) -> dict[str, float]:
-    return {q: abs(refined[q] - base[q]) / max(abs(base[q]), floor) for q, floor in QUANTITIES.items()}
+    """The change of each of QUANTITIES both have (module docstring)."""
+    return {q: abs(refined[q] - base[q]) / max(abs(base[q]), floor) for q, floor in QUANTITIES.items()
+            if q in base and q in refined}
 
 
 def variant_settings(settings: RunSettings) -> dict[str, RunSettings]:
@@ -162,8 +166,14 @@ def worst_change(result: dict) -> float:
 
 
 def _peaks(series: dict, until: float) -> dict:
-    upto = slice(0, int(np.searchsorted(series["time"], until, side="right")))
-    return peak_values(lambda name: series[name], upto)
+    """The peak values, and the contact impulses where the run records them, up to ``until``."""
+    n = int(np.searchsorted(series["time"], until, side="right"))
+    values = peak_values(lambda name: series[name], slice(0, n))
+    if "coupling.contact_impulse" in series:
+        events = contact_events(lambda name: series[name][:n])
+        values["head_disk_contact_impulse_Ns"] = float(series["coupling.contact_impulse"][n - 1])
+        values["max_contact_event_impulse_Ns"] = max((e["impulse_Ns"] for e in events), default=0.0)
+    return values
 
 
 def _write(out_dir: Path, results: dict) -> None:
@@ -194,6 +204,8 @@ def markdown(results: dict) -> str:
                          f"{_fmt(s.get('mean_iterations'), '.2f')} | {_fmt(s.get('wall_time_s'), '.0f', ' s')} |")
         lines += ["", "| value | base | half dt | change | tolerance/10 | change |", "|---|---|---|---|---|---|"]
         for q in QUANTITIES:
+            if q not in r["summaries"].get("base", {}):
+                continue
             row = [q, _fmt(r["summaries"].get("base", {}).get(q), ".5g")]
             for v in VARIANTS[1:]:
                 change = r["changes"].get(v, {}).get(q)

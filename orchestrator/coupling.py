@@ -160,6 +160,10 @@ class CoupledSystem:
         self.chord_rest = 0
         #: head-disk contact at the end of the last accepted step (= the start of the next)
         self.contact = False
+        #: the bearing's asperity contact force at the end of the last accepted step, N
+        self.contact_force = 0.0
+        #: the head-disk contact impulse the structure has received since the start, N s (_accept)
+        self.contact_impulse = 0.0
         #: steps (and sub-steps) taken as impact steps
         self.impact_steps = 0
         self.slider_length = slider_length
@@ -192,6 +196,7 @@ class CoupledSystem:
         s.set_reals(self._s_in, x0)
         s.exit_initialization()
         self.history = [x0]
+        self.contact_force = float(b.get_reals(self._b_contact)[0])
         preload = max(abs(static_load["static.preload"]), 1e-6)
         self._x_scale = np.array([preload, preload * self.slider_length, preload * self.slider_length,
                                   preload, preload])
@@ -229,7 +234,7 @@ class CoupledSystem:
         if self.settings.mode == "loose":
             impact = self._impact and self.contact
             hx, _ = self._pass(t, h, self.history[-1], impact)
-            self._accept(hx, impact)
+            self._accept(hx, impact, h)
             return StepReport(1, 0.0)
         n = 2 ** self.start_depth
         report = StepReport.combined([self._strong_step(t + i * h / n, h / n, self.start_depth) for i in range(n)])
@@ -302,7 +307,7 @@ class CoupledSystem:
             again, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
             report = StepReport(report.iterations + again.iterations, again.residual)
         self.acceleration.end_step()
-        self._accept(x, impact)
+        self._accept(x, impact, h)
         return report
 
     def _iterate(self, t: float, h: float, s_state, b_state, impact: bool = False,
@@ -371,8 +376,13 @@ class CoupledSystem:
             f"residual {residual:.3g} > tolerance {self.settings.tolerance:g}. "
             f"Try a smaller --dt or another --acceleration.")
 
-    def _accept(self, x: np.ndarray, impact: bool) -> None:
+    def _accept(self, x: np.ndarray, impact: bool, h: float) -> None:
         self.history = [self.history[-1], x]
-        self.contact = self._in_contact()
+        force = float(self.bearing.get_reals(self._b_contact)[0])
+        # the impulse as the structure's integrator takes the load: h f1 in an impact step (its Newmark
+        # member), the trapezoidal rule over the step otherwise
+        self.contact_impulse += h * (force if impact else 0.5 * (self.contact_force + force))
+        self.contact_force = force
+        self.contact = force > 0.0
         self.impact_steps += int(impact)
         self.chord_rest = max(self.chord_rest - 1, 0)

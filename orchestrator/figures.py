@@ -97,11 +97,16 @@ def bearing_force(runs: dict[str, Series], path: Path) -> Path:
 
 
 def contact_force(runs: dict[str, Series], path: Path) -> Path:
-    """Fig. 13: head-disk contact force."""
+    """Fig. 13: head-disk contact force, and the contact impulse received since the start (dashed, right
+    axis; where the run records it): peaks depend on the step that carries them, impulses do not."""
     fig, axes = _figure(len(runs), 1, height=2.4)
     for ax, (name, s) in zip(axes, runs.items()):
         ax.plot(_ms(s), s["bearing.contact_force"] * 1e3, color=COLORS.get(name))
         ax.set(xlabel="time (ms)", ylabel="contact force (mN)", title=f"Head-disk contact force, case {name}")
+        if "coupling.contact_impulse" in s:
+            right = ax.twinx()
+            right.plot(_ms(s), s["coupling.contact_impulse"] * 1e6, color="0.3", ls="--", lw=1)
+            right.set(ylabel="impulse (µN s)")
         ax.grid(alpha=0.3)
     return _save(fig, path)
 

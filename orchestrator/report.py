@@ -13,9 +13,10 @@ from pathlib import Path
 PAPER = {
     "I": {"max_disk_displacement_m": 127e-6, "ramp_contact": False, "head_disk_contact": False},
     "II": {"max_disk_displacement_m": 453e-6, "base_share_min": 0.70, "max_clearance_m": 300e-9,
-           "ramp_contact": False, "head_disk_contact": True},
+           "ramp_contact": False, "head_disk_contact": True, "contacts": "minor"},
     "III": {"disk_displacement_reduction": 0.30, "ramp_contact_first_time_s": 1.2e-3,
-            "max_clearance_m": 6e-6, "liftoff": True, "head_disk_contact": True, "ramp_contact": True},
+            "max_clearance_m": 6e-6, "liftoff": True, "head_disk_contact": True, "ramp_contact": True,
+            "contacts": "big"},
 }
 TOLERANCE = 0.25  # the "within about 25 %"
 
@@ -80,6 +81,10 @@ def comparison_rows(summaries: dict[str, dict]) -> list[tuple[str, str, str, str
         rows.append((name, "head-disk contact", _yes(s["head_disk_contact"]), _yes(paper.get("head_disk_contact")),
                      "✓" if paper.get("head_disk_contact") is None
                      or s["head_disk_contact"] == paper["head_disk_contact"] else "✗"))
+        if s.get("head_disk_contact_events"):   # impulses: set by the drive, where peaks are set by the step
+            rows.append((name, "head-disk contacts: events, total and largest impulse",
+                         f"{s['head_disk_contact_events']}, {s['head_disk_contact_impulse_Ns'] * 1e6:.3g} µN s, "
+                         f"{s['max_contact_event_impulse_Ns'] * 1e6:.3g} µN s", paper.get("contacts", "–"), ""))
         if "liftoff" in paper:
             rows.append((name, "slider lift-off", _yes(s["liftoff"]), _yes(paper["liftoff"]),
                          "✓" if s["liftoff"] == paper["liftoff"] else "✗"))

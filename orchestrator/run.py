@@ -91,12 +91,13 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
         b_names = _real_outputs(bearing)
         s_refs, b_refs = structure.refs(s_names), bearing.refs(b_names)
         units = [_unit(structure, n) for n in s_names] + [_unit(bearing, n) for n in b_names]
-        recorder = Recorder(s_names + b_names + list(RAMP_FORCES) + ["coupling.iterations", "coupling.residual"],
-                            units + ["N", "N", "1", "1"], capacity=n_steps + 1)
+        recorder = Recorder(s_names + b_names + list(RAMP_FORCES) + ["coupling.iterations", "coupling.residual",
+                                                                     "coupling.contact_impulse"],
+                            units + ["N", "N", "1", "1", "N.s"], capacity=n_steps + 1)
 
         def record(t: float, iterations: int, residual: float) -> None:
             values = np.concatenate([structure.get_reals(s_refs, s_names), bearing.get_reals(b_refs, b_names),
-                                     system.history[-1][3:], [iterations, residual]])
+                                     system.history[-1][3:], [iterations, residual, system.contact_impulse]])
             recorder.add(t, values)
 
         checkpoints = None
@@ -140,7 +141,8 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     summary["bearing_fmu"] = str(bearing_fmu)
     summary["structure_fmu"] = str(structure_fmu)
     summary["fmu_sha256"] = {"structure": file_sha256(structure_fmu), "bearing": file_sha256(bearing_fmu)}
-    summary["files"] = {"timeseries": str(recorder.write_csv(folder / "timeseries.csv"))}
+    summary["files"] = {"timeseries": str(recorder.write_csv(folder / "timeseries.csv")),
+                        "contacts": str(write_contacts(folder / "contacts.csv", contact_events(recorder.column)))}
     write_json(folder / "summary.json", summary)
     if status == "interrupted":
         raise KeyboardInterrupt
@@ -162,6 +164,31 @@ def peak_values(col, upto: slice) -> dict:
         "base_displacement_spindle_max_m": float(np.max(np.abs(col("base.displacement_spindle")[upto]))),
         "base_displacement_pivot_max_m": float(np.max(np.abs(col("base.displacement_pivot")[upto]))),
     }
+
+
+def contact_events(col) -> list[dict]:
+    """The head-disk contacts of a recording, one per run of consecutive steps that added contact impulse
+    (``coupling.contact_impulse``, so a contact within one step's sub-steps counts): its start (the start
+    of its first step) and end (s), impulse (N s) and the largest contact force sampled at step ends (N)."""
+    t, impulse, force = col("time"), col("coupling.contact_impulse"), col("bearing.contact_force")
+    added = np.flatnonzero(np.diff(impulse) > 0.0) + 1   # rows whose step added impulse
+    if not added.size:
+        return []
+    breaks = np.flatnonzero(np.diff(added) > 1)
+    events = []
+    for first, last in zip(np.r_[added[0], added[breaks + 1]], np.r_[added[breaks], added[-1]]):
+        events.append({"start_s": float(t[first - 1]), "end_s": float(t[last]),
+                       "impulse_Ns": float(impulse[last] - impulse[first - 1]),
+                       "max_sampled_force_N": float(np.max(force[first:last + 1]))})
+    return events
+
+
+def write_contacts(path: Path, events: list[dict]) -> Path:
+    """contacts.csv: one row per head-disk contact (contact_events), SI units in the header."""
+    header = "start [s],end [s],impulse [N.s],max sampled force [N]"
+    rows = np.array([[e["start_s"], e["end_s"], e["impulse_Ns"], e["max_sampled_force_N"]] for e in events])
+    np.savetxt(path, rows.reshape(-1, 4), delimiter=",", header=header, comments="", fmt="%.10g")
+    return path
 
 
 def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, status: str, error: str | None,
@@ -192,6 +219,7 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
                         "dimple separation) and the small-angle spacing describe: later values are not physical "
                         "(summary.json modelled_span has the peaks up to then)")
     peaks = peak_values(col, slice(None))
+    events = contact_events(col)
     return {
         "case": case.name,
         "description": case.description,
@@ -223,6 +251,9 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
         "modelled_until_s": first,
         "modelled_span": modelled_span,
         "head_disk_contact": bool(peaks["max_contact_force_N"] > 0.0 or peaks["min_clearance_m"] <= 0.0),
+        "head_disk_contact_impulse_Ns": float(col("coupling.contact_impulse")[-1]),
+        "head_disk_contact_events": len(events),
+        "max_contact_event_impulse_Ns": max((e["impulse_Ns"] for e in events), default=0.0),
         "coupling": {
             "mode": settings.coupling.mode,
             "acceleration": settings.coupling.acceleration if settings.coupling.mode == "strong" else None,

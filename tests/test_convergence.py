@@ -87,7 +87,9 @@ def test_a_variant_cut_short_is_compared_up_to_where_it_got(study, built_fmus, t
     cut = read_csv(half / "timeseries.csv")
     upto = lambda s: slice(0, int(np.searchsorted(s["time"], 60e-6 * (1 + 1e-9))))
     expected = relative_changes(peak_values(lambda n: base[n], upto(base)), peak_values(lambda n: cut[n], upto(cut)))
-    assert result["changes"]["half_dt"] == pytest.approx(expected)
+    changes = result["changes"]["half_dt"]
+    assert {q: changes[q] for q in expected} == pytest.approx(expected)
+    assert set(changes) == set(QUANTITIES)   # the contact impulses too: both runs record them
     assert result["compared_until_s"]["tight_tolerance"] == pytest.approx(T_END)
 
 

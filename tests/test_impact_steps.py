@@ -122,3 +122,20 @@ def test_without_them_the_end_of_step_contact_force_throws_it_back_faster():
     """The same drops through a structure that has no impact input (a third-party FMU): the master
     cannot help, and the generalized-alpha steps add energy at some phase."""
     assert max(rebound_ratio(phase, impact_input=False)[0] for phase in (0.1, 0.3, 0.5, 0.7, 0.9)) > 1.5
+
+
+@pytest.mark.parametrize("phase", [0.1, 0.5, 0.9])
+def test_the_recorded_contact_impulse_is_the_momentum_the_contact_took(phase):
+    """coupling.contact_impulse (CoupledSystem.contact_impulse) against the momentum balance of the free
+    slider: the contact is the only force, every step that carries it is an impact step (impulse h f1),
+    so the impulse is m (v_after - v_before) to rounding."""
+    dt, steps = 1e-6, 40
+    slider, contact = Slider(phase * SPEED * dt, True), AsperityContact()
+    system = CoupledSystem(slider, contact, RampContact(False, 1e5, 180e-6),
+                           CouplingSettings(tolerance=1e-9, max_iterations=200))
+    system.start(0.0, steps * dt, {"static.preload": 0.0, "static.pitch_moment": 0.0, "static.roll_moment": 0.0},
+                 {}, {})
+    for k in range(steps):
+        system.step(k * dt, dt)
+    assert system.contact_impulse == pytest.approx(MASS * (slider.state.v[0] + SPEED), rel=1e-9)
+    assert system.contact_impulse > MASS * SPEED   # it bounced: more than the momentum it came with

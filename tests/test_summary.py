@@ -1,6 +1,8 @@
-"""summary.json of a run: the slider-tilt validity warning (orchestrator/run.py, MAX_MODELLED_TILT).
+"""summary.json of a run: the slider-tilt validity warning (orchestrator/run.py, MAX_MODELLED_TILT) and
+the head-disk contact events.
 
-Reference: a hand-made time series whose tilt crosses the limit at a known time.
+Reference: hand-made time series whose tilt crosses the limit at a known time, and whose contact
+impulse grows in known steps.
 """
 from __future__ import annotations
 
@@ -9,19 +11,21 @@ import pytest
 
 from orchestrator.cases import select
 from orchestrator.results import Recorder
-from orchestrator.run import MAX_MODELLED_TILT, RunSettings, summarize
+from orchestrator.run import MAX_MODELLED_TILT, RunSettings, contact_events, summarize, write_contacts
 
 NAMES = ["disk.displacement", "bearing.min_clearance", "bearing.contact_force", "ramp.top_force",
          "ramp.bottom_force", "coupling.iterations", "base.displacement_spindle", "base.displacement_pivot",
-         "slider.pitch", "slider.roll", "slider.flying_height_rate"]
+         "slider.pitch", "slider.roll", "slider.flying_height_rate", "coupling.contact_impulse"]
 
 
-def _summary(pitch: np.ndarray) -> dict:
+def _summary(pitch: np.ndarray, impulse: np.ndarray | None = None, force: np.ndarray | None = None) -> dict:
     rec = Recorder(NAMES, ["1"] * len(NAMES))
     for k, p in enumerate(pitch):
         values = dict.fromkeys(NAMES, 0.0) | {"bearing.min_clearance": 1e-8, "slider.pitch": p,
                                               "slider.flying_height_rate": 0.1 * k,
-                                              "disk.displacement": 1e-4 * k * k, "bearing.contact_force": 0.01 * k}
+                                              "disk.displacement": 1e-4 * k * k,
+                                              "bearing.contact_force": 0.01 * k if force is None else force[k],
+                                              "coupling.contact_impulse": 0.0 if impulse is None else impulse[k]}
         rec.add(k * 1e-6, np.array([values[n] for n in NAMES]))
     static = {"static.flying_height": 1e-8, "static.pitch": 1e-4, "static.roll": 0.0}
     return summarize(select("II")[0], rec, RunSettings(t_end=5e-6, dt=1e-6), static, "completed", None, 1.0)
@@ -56,3 +60,26 @@ def test_the_report_compares_the_peaks_up_to_the_warning_with_the_paper():
     s_ok = _summary(np.zeros(6))
     rows_ok = {(c, q): o for c, q, o, _, _ in comparison_rows({"I": s_ok})}
     assert ("I", "values below taken up to") not in rows_ok and rows_ok[("I", "max disk displacement")] == "2500 µm"
+
+
+def test_contact_events_are_the_runs_of_steps_that_add_impulse(tmp_path):
+    """Steps 2-3 add 1 and 2 uN s, step 6 (a contact inside its sub-steps: zero force at both ends) 0.5,
+    steps 8-9 0.25 each: three events with their starts, ends, impulses and sampled peaks."""
+    impulse = 1e-6 * np.array([0, 0, 1, 3, 3, 3, 3.5, 3.5, 3.75, 4.0])
+    force = np.array([0, 0, 0.4, 0, 0, 0, 0, 0, 0.2, 0.1])
+    s = _summary(np.zeros(10), impulse, force)
+    assert s["head_disk_contact_events"] == 3
+    assert s["head_disk_contact_impulse_Ns"] == pytest.approx(4e-6)
+    assert s["max_contact_event_impulse_Ns"] == pytest.approx(3e-6)
+    rec = Recorder(["coupling.contact_impulse", "bearing.contact_force"], ["N.s", "N"])
+    for k in range(10):
+        rec.add(k * 1e-6, np.array([impulse[k], force[k]]))
+    events = contact_events(rec.column)
+    assert [e["start_s"] for e in events] == pytest.approx([1e-6, 5e-6, 7e-6])
+    assert [e["end_s"] for e in events] == pytest.approx([3e-6, 6e-6, 9e-6])
+    assert [e["impulse_Ns"] for e in events] == pytest.approx([3e-6, 0.5e-6, 0.5e-6])
+    assert [e["max_sampled_force_N"] for e in events] == pytest.approx([0.4, 0.0, 0.2])
+    table = np.loadtxt(write_contacts(tmp_path / "contacts.csv", events), delimiter=",", skiprows=1, ndmin=2)
+    assert table.shape == (3, 4) and table[0, 2] == pytest.approx(3e-6)
+    assert write_contacts(tmp_path / "none.csv", []).read_text().splitlines() == [
+        "start [s],end [s],impulse [N.s],max sampled force [N]"]
