@@ -15,7 +15,10 @@
    Medians over the steps of a repeat, ratios formed within the repeat, then medians over ``--repeats``.
 2. A coupled run: Structure FMU + ReynoldsBearing FMU through the orchestrator (orchestrator.run.run_case, strong
    coupling, IQN-ILS) of 5 ms at the default communication step: wall time, coupling passes per step, bearing
-   chord iterations and factorizations per step.
+   chord iterations and factorizations per step, and the time spent in each FMU's fmi2DoStep (timed around
+   orchestrator.fmu.Fmu.do_step): the bearing's per coupled step and per pass, also as a ratio to the solve pair
+   of part 1 (measured in the same process: the coupled run's own answer to "a coupled step costs a few
+   triangular solves").
 
     python benchmarks/bench_reynolds_dynamic.py [--grid NX NY] [--repeats 3] [--passes 3] [--cases I II III]
                                                 [--t-end 5e-3] [--skip-coupled]
@@ -138,7 +141,33 @@ def step_cost(grid: tuple[int, int], repeats: int = 3, passes: int = 3, steps: i
     return out
 
 
-def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path) -> dict:
+class _DoStepTimer:
+    """Seconds spent in fmi2DoStep per FMU instance name ("structure", "bearing"), while installed."""
+
+    def __init__(self):
+        from orchestrator.fmu import Fmu
+
+        self.seconds: dict[str, float] = {}
+        self._fmu, self._original = Fmu, Fmu.do_step
+
+    def __enter__(self) -> "_DoStepTimer":
+        original, seconds = self._original, self.seconds
+
+        def timed(fmu, t, h):
+            t0 = time.perf_counter()
+            try:
+                return original(fmu, t, h)
+            finally:
+                seconds[fmu.name] = seconds.get(fmu.name, 0.0) + time.perf_counter() - t0
+
+        self._fmu.do_step = timed
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._fmu.do_step = self._original
+
+
+def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path, solve_pair_s: float) -> dict:
     from orchestrator.build import build_fmu, default_fmu
     from orchestrator.cases import CASES
     from orchestrator.run import RunSettings, run_case
@@ -151,12 +180,13 @@ def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path
             case = CASES[name]
             settings = RunSettings(t_end=t_end, progress=False)
             t0 = time.perf_counter()
-            try:
-                summary = run_case(case, structure, bearing, settings, out,
-                                   bearing_parameters={"grid.nx": grid[0], "grid.ny": grid[1]})
-            except Exception as exc:  # report and go on with the next case
-                summary = json.loads((out / name / "summary.json").read_text())
-                summary["exception"] = str(exc)
+            with _DoStepTimer() as timer:
+                try:
+                    summary = run_case(case, structure, bearing, settings, out,
+                                       bearing_parameters={"grid.nx": grid[0], "grid.ny": grid[1]})
+                except Exception as exc:  # report and go on with the next case
+                    summary = json.loads((out / name / "summary.json").read_text())
+                    summary["exception"] = str(exc)
             wall = time.perf_counter() - t0
             series = _series(out / name / "timeseries.csv")
             steps = max(summary["steps"], 1)
@@ -166,6 +196,12 @@ def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path
                 "wall_time_s": wall, "steps": summary["steps"], "wall_time_per_step_s": wall / steps,
                 "coupling_passes_per_step": summary["coupling"]["mean_iterations"],
                 "coupling_passes_max": summary["coupling"]["max_iterations"],
+                "bearing_do_step_total_s": timer.seconds.get("bearing", 0.0),
+                "structure_do_step_total_s": timer.seconds.get("structure", 0.0),
+                "bearing_per_coupled_step_s": timer.seconds.get("bearing", 0.0) / steps,
+                "bearing_per_coupled_step_over_solve_pair": timer.seconds.get("bearing", 0.0) / steps / solve_pair_s,
+                "bearing_per_pass_over_solve_pair": timer.seconds.get("bearing", 0.0)
+                / max(summary["coupling"].get("passes", 0), 1) / solve_pair_s,
                 "bearing_chord_iterations_per_accepted_pass": float(chord.mean()) if chord.size else None,
                 "bearing_factorizations_total": float(series["bearing.factorizations"][-1])
                 if "bearing.factorizations" in series else None,
@@ -202,7 +238,8 @@ def main() -> None:
     print(json.dumps(result["step_cost"], indent=1))
     if not args.skip_coupled:
         runs = Path(tempfile.mkdtemp(prefix="bench_reynolds_runs_"))
-        result["coupled"] = coupled_run(args.cases, grid, args.t_end, runs)
+        result["coupled"] = coupled_run(args.cases, grid, args.t_end, runs,
+                                        result["step_cost"]["triangular_solve_pair_s"])
         result["coupled_settings"] = {"t_end_s": args.t_end, "grid": list(grid), "results_folder": str(runs)}
     args.out.write_text(json.dumps(result, indent=1))
     print(f"wrote {args.out}")

@@ -1,4 +1,5 @@
-"""Several cases of ``hddshock run`` side by side, one worker process per case.
+"""Several cases of ``hddshock run`` side by side, one worker process per case (and the variant runs of
+``hddshock convergence``, as :class:`Job` s that differ in their settings too).
 
 The cases share nothing but their FMU files and the output folder (each writes its own
 ``<out>/<case>/``), so on a machine with two cores cases II and III of the study (about half an hour

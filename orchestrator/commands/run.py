@@ -132,10 +132,12 @@ def _first(*values):
 
 
 def _report(summary: dict, folder: Path) -> None:
+    contacts = summary.get("head_disk_contact_events", 0)
+    impulse = f" ({summary['head_disk_contact_impulse_Ns'] * 1e6:.3g} uN s)" if contacts else ""
     print(f"case {summary['case']} ({summary['description']}): max disk displacement "
           f"{summary['max_disk_displacement_m'] * 1e6:.1f} um, clearance "
           f"{summary['min_clearance_m'] * 1e9:.2f}..{summary['max_clearance_m'] * 1e9:.1f} nm, "
-          f"ramp contact {'yes' if summary['ramp_contact'] else 'no'}, "
+          f"ramp contact {'yes' if summary['ramp_contact'] else 'no'}, head-disk contacts {contacts}{impulse}, "
           f"{summary['coupling']['mean_iterations']:.2f} iterations/step, {summary['wall_time_s']:.1f} s "
           f"-> {folder}", file=sys.stdout)
     for warning in summary.get("warnings", []):
