@@ -10,7 +10,8 @@ FMUs leaks into them); each worker runs :func:`orchestrator.run.run_case` exactl
 sequential loop does, so a case gives the same bit-identical time series either way.
 
 Stopping. A worker ignores Ctrl-C and SIGTERM while it waits for a case (a signal must not kill an
-idle worker: the pool would take that for a crash and terminate the others mid-step), and takes
+idle worker: the pool would take that for a crash and terminate the others mid-step; it is spawned
+with both blocked, so one that comes before it ignores them waits and is dropped), and takes
 them with the run's own handling (orchestrator/interrupt.py) while it runs one. Ctrl-C in a
 terminal reaches every process of the group: the running cases finish their step, write their
 results and report "interrupted"; the parent cancels the cases not started and waits for the
@@ -37,6 +38,7 @@ from .interrupt import StopRequest
 from .run import RunSettings, run_case
 
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
+_MASKS = hasattr(signal, "pthread_sigmask")
 
 
 def available_cores() -> int:
@@ -114,7 +116,8 @@ def _side_by_side(jobs, structure_fmu, bearing_fmu, workers, on_finish, options)
             while waiting and len(running) < workers and not stop.requested:
                 i = waiting.pop(0)
                 job = replace(jobs[i], settings=replace(jobs[i].settings, progress_position=i))
-                running[pool.submit(_run_one, job, structure_fmu, bearing_fmu, options)] = i
+                with _stop_signals_blocked():   # a worker spawned now starts with them blocked (_start_worker)
+                    running[pool.submit(_run_one, job, structure_fmu, bearing_fmu, options)] = i
             if stop.requested:
                 interrupted = True
                 stop.forward()
@@ -142,11 +145,29 @@ def _side_by_side(jobs, structure_fmu, bearing_fmu, workers, on_finish, options)
     return outcomes
 
 
+class _stop_signals_blocked:
+    """Block SIGINT and SIGTERM in this thread while the pool may spawn a worker (in ``submit``): the
+    child inherits the mask, so a Ctrl-C in its first second, before _start_worker ignores the
+    signals, waits instead of killing it (which would break the pool). A signal the parent
+    receives meanwhile is delivered when the block ends. No-op where there are no signal masks."""
+
+    def __enter__(self):
+        self._mask = signal.pthread_sigmask(signal.SIG_BLOCK, _STOP_SIGNALS) if _MASKS else None
+
+    def __exit__(self, *exc):
+        if self._mask is not None:
+            signal.pthread_sigmask(signal.SIG_SETMASK, self._mask)
+
+
 def _start_worker(lock) -> None:
-    """Pool initializer: share tqdm's lock; ignore stop signals until a case runs (module docstring)."""
+    """Pool initializer: share tqdm's lock; ignore stop signals until a case runs (module docstring),
+    then take them off the mask the worker was spawned with (_stop_signals_blocked): one that came
+    meanwhile is discarded."""
     tqdm.set_lock(lock)
     for sig in _STOP_SIGNALS:
         signal.signal(sig, signal.SIG_IGN)
+    if _MASKS:
+        signal.pthread_sigmask(signal.SIG_UNBLOCK, _STOP_SIGNALS)
 
 
 def _run_one(job, structure_fmu, bearing_fmu, options) -> dict:

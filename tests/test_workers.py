@@ -7,6 +7,7 @@ orchestrator/interrupt.py (a stopped run keeps what it computed and says so in s
 from __future__ import annotations
 
 import json
+import multiprocessing
 import os
 import signal
 import subprocess
@@ -79,3 +80,34 @@ def test_sigterm_to_the_parent_stops_the_running_cases_and_starts_no_other(built
         assert len(rows) == summary["steps"] + 2   # header, t = 0 and every step taken
     assert not (out / "III").exists()
     assert "case III: not started" in err
+
+
+def _report_signals(queue, run_initializer: bool) -> None:
+    """In a spawned child: the blocked stop signals and the SIGINT handler, before or after _start_worker."""
+    from orchestrator import workers
+
+    if run_initializer:
+        workers._start_worker(multiprocessing.get_context("spawn").RLock())
+    blocked = signal.pthread_sigmask(signal.SIG_BLOCK, [])
+    queue.put((sorted(int(s) for s in blocked if s in (signal.SIGINT, signal.SIGTERM)),
+               signal.getsignal(signal.SIGINT) == signal.SIG_IGN))
+
+
+@pytest.mark.skipif(not hasattr(signal, "pthread_sigmask"), reason="POSIX signal masks")
+def test_a_worker_is_spawned_with_the_stop_signals_blocked_until_it_ignores_them():
+    """The race of a Ctrl-C in a worker's first second: spawned while the parent blocks SIGINT and SIGTERM
+    (as the pool's submit does), the child starts with them blocked, so a signal then waits; the
+    initializer ignores them first and only then unblocks them (a pending one is discarded)."""
+    from orchestrator.workers import _stop_signals_blocked
+
+    context = multiprocessing.get_context("spawn")
+    for run_initializer, expected in ((False, [int(signal.SIGINT), int(signal.SIGTERM)]), (True, [])):
+        queue = context.Queue()
+        with _stop_signals_blocked():
+            child = context.Process(target=_report_signals, args=(queue, run_initializer))
+            child.start()
+        assert signal.pthread_sigmask(signal.SIG_BLOCK, []).isdisjoint({signal.SIGINT, signal.SIGTERM})
+        blocked, ignored = queue.get(timeout=60)
+        child.join(60)
+        assert blocked == sorted(expected)
+        assert ignored == run_initializer
