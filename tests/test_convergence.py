@@ -111,3 +111,26 @@ def test_bad_options_get_clear_errors(built_fmus, tmp_path, capsys):
                           (["--tolerance", "0"], "--tolerance")):
         assert _study(built_fmus, tmp_path, *args) == 2
         assert message in capsys.readouterr().err
+
+
+def test_values_over_the_criterion_are_named(study, built_fmus, tmp_path, capsys):
+    """The half-step run's disk displacement made 10 % larger in its time series (a reused run): the
+    command names the value over 2 % and the table marks it."""
+    import shutil
+
+    out = tmp_path / "edited"
+    shutil.copytree(study, out)
+    path = out / "I" / "half_dt" / "I" / "timeseries.csv"
+    header, *rows = path.read_text().splitlines()
+    k = header.split(",").index("disk.displacement [m]")
+    data = np.array([[float(x) for x in r.split(",")] for r in rows])
+    data[:, k] = 1.1 * data[:, k] + 1e-5   # the base run's disk has not moved yet in 100 us
+    np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.10g")
+    assert _study(built_fmus, out, "--reuse") == 0
+    printed = capsys.readouterr().out
+    assert "over 2%: max_disk_displacement_m" in printed
+    row = next(line for line in (out / "convergence.md").read_text().splitlines()
+               if line.startswith("| max_disk_displacement_m |"))
+    assert row.split("|")[4].strip().endswith("over") and row.split("|")[6].strip().endswith("ok")
+    result = json.loads((out / "convergence.json").read_text())["I"]
+    assert result["changes"]["half_dt"]["max_disk_displacement_m"] > 0.02

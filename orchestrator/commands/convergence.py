@@ -31,7 +31,7 @@ def register(subparsers) -> None:
 def handle(args) -> int:
     from ..build import resolve_fmu
     from ..cases import select
-    from ..convergence import VARIANTS, study, worst_change
+    from ..convergence import CRITERION, VARIANTS, study, worst_change
     from ..coupling import CouplingSettings
     from ..errors import UsageError
     from ..run import RunSettings, check_fmu
@@ -64,6 +64,10 @@ def handle(args) -> int:
             failed = True
             continue
         print(f"case {name}: largest relative change {worst_change(result) * 100:.2f} % ({', '.join(parts)})")
+        over = sorted({q for c in changes.values() for q, v in c.items() if v >= CRITERION})
+        if over:
+            print(f"  over {CRITERION:.0%}: {', '.join(over)} (runs agree until "
+                  f"{', '.join(f'{t * 1e3:.4g} ms' for t in result['agree_until_s'].values())}; convergence.md)")
         failed |= any(s != "completed" for s in result["status"].values())
     print(f"written: {out / 'convergence.json'}, {out / 'convergence.md'}")
     return 1 if failed else 0
