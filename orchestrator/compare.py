@@ -32,7 +32,7 @@ import numpy as np
 from .build import RECIPES, resolve_fmu
 from .cases import Case
 from .errors import RunError, UsageError
-from .results import read_csv, write_json
+from .results import intervals, read_csv, write_json
 from .run import RunSettings, check_fmu, run_case
 
 #: the bearing the others are measured against, when present
@@ -193,19 +193,8 @@ def deviation(s: dict, ref: dict, threshold: float = THRESHOLD) -> dict:
     out["max_force_deviation_of_preload"] = float(abs(out["max_force_deviation_N"]) / max(abs(f_ref[0]), 1e-12))
     h, h_ref = s["slider.flying_height"][:n], ref["slider.flying_height"][:n]
     off = np.abs(h - h_ref) > threshold * np.maximum(np.abs(h_ref), 1e-12)
-    out["deviating_intervals_s"] = _intervals(t, off)
+    out["deviating_intervals_s"] = intervals(t, off)
     out["deviating_time_s"] = float(np.sum(np.diff(t)[off[1:]])) if n > 1 else 0.0
-    return out
-
-
-def _intervals(t: np.ndarray, mask: np.ndarray) -> list[list[float]]:
-    out, start = [], None
-    for k, on in enumerate(mask):
-        if on and start is None:
-            start = k
-        if start is not None and (not on or k == len(mask) - 1):
-            out.append([float(t[start]), float(t[k if on else k - 1])])
-            start = None
     return out
 
 

@@ -14,7 +14,9 @@ The defaults of ``hddshock run`` are the coarsest (dt, tol) whose changes stay b
 Where the slider lands and bounces, two runs follow each other only so far (a landing is chaotic
 at the tolerance's scale, docs/study.md). ``agree_until_s`` is the time up to which the refined
 run's minimum clearance stays within AGREEMENT of the base run's (on the base run's times, the
-refined run interpolated linearly): peaks reached after it come from a different trajectory.
+refined run interpolated linearly): peaks reached after it come from a different trajectory;
+``apart_s`` lists the stretches where they disagree (a corner contact's depth can differ by a
+nanometre and the runs agree again in the lift-off that follows).
 
 Variants side by side: the runs are independent, so ``workers`` of them run at a time
 (orchestrator/workers.py). A variant whose folder already holds a completed run of the same
@@ -33,7 +35,7 @@ import numpy as np
 
 from .cases import Case
 from .fmu import file_sha256
-from .results import read_csv
+from .results import intervals, read_csv
 from .run import RunSettings, contact_events, peak_values
 from .workers import Job, run_jobs
 
@@ -51,6 +53,8 @@ QUANTITIES = {
 VARIANTS = ("base", "half_dt", "tight_tolerance")
 #: the refined run's minimum clearance agrees with the base run's within this fraction of it, or 1 nm
 AGREEMENT = 0.02
+#: stretches of disagreement closer than this (s) are reported as one
+MERGE_GAP = 10e-6
 #: the 2 % criterion of the run defaults
 CRITERION = 0.02
 
@@ -128,7 +132,7 @@ def compare(case: Case, runs: dict[str, Path], settings: RunSettings) -> dict:
     summaries = {name: json.loads((folder / "summary.json").read_text()) for name, folder in runs.items()}
     result = {"case": case.name, "dt_s": settings.dt, "tolerance": settings.coupling.tolerance,
               "status": {name: summaries[name]["status"] if name in runs else "not run" for name in VARIANTS},
-              "summaries": {}, "changes": {}, "compared_until_s": {}, "agree_until_s": {}}
+              "summaries": {}, "changes": {}, "compared_until_s": {}, "agree_until_s": {}, "apart_s": {}}
     if "base" not in runs:
         return result
     series = {name: read_csv(folder / "timeseries.csv") for name, folder in runs.items()}
@@ -146,18 +150,31 @@ def compare(case: Case, runs: dict[str, Path], settings: RunSettings) -> dict:
             result["changes"][name] = relative_changes(_peaks(base, until), values)
             result["compared_until_s"][name] = float(until)
             result["agree_until_s"][name] = agree_until(base, refined)
+            result["apart_s"][name] = apart(base, refined)
     return result
+
+
+def _off(base: dict, refined: dict) -> tuple[np.ndarray, np.ndarray]:
+    """The base run's times within the common span and where the minimum clearances disagree there."""
+    t = base["time"]
+    t = t[t <= refined["time"][-1]]
+    c_base = base["bearing.min_clearance"][: t.size]
+    c_refined = np.interp(t, refined["time"], refined["bearing.min_clearance"])
+    return t, np.abs(c_refined - c_base) > np.maximum(AGREEMENT * np.abs(c_base), 1e-9)
 
 
 def agree_until(base: dict, refined: dict) -> float:
     """The last time (s) up to which the refined run's minimum clearance agrees with the base run's
     (module docstring); the common end time if they agree throughout."""
-    t = base["time"]
-    t = t[t <= refined["time"][-1]]
-    c_base = base["bearing.min_clearance"][: t.size]
-    c_refined = np.interp(t, refined["time"], refined["bearing.min_clearance"])
-    off = np.flatnonzero(np.abs(c_refined - c_base) > np.maximum(AGREEMENT * np.abs(c_base), 1e-9))
-    return float(t[off[0] - 1] if off.size and off[0] > 0 else (t[0] if off.size else t[-1]))
+    t, off = _off(base, refined)
+    first = np.flatnonzero(off)
+    return float(t[max(first[0] - 1, 0)] if first.size else t[-1])
+
+
+def apart(base: dict, refined: dict) -> list[list[float]]:
+    """The [start, end] times (s) where the minimum clearances disagree, those MERGE_GAP apart joined."""
+    t, off = _off(base, refined)
+    return intervals(t, off, MERGE_GAP)
 
 
 def worst_change(result: dict) -> float:
@@ -187,20 +204,22 @@ def markdown(results: dict) -> str:
     lines = ["# Convergence in the communication step and the coupling tolerance", "",
              f"Change = |refined - base| / max(|base|, floor); criterion {CRITERION:.0%}. Peaks over the span "
              "both runs reached; 'agree until': the refined run's minimum clearance within "
-             f"{AGREEMENT:.0%} (or 1 nm) of the base run's up to then.", ""]
+             f"{AGREEMENT:.0%} (or 1 nm) of the base run's up to then; 'apart': where it is not (stretches less "
+             f"than {MERGE_GAP * 1e6:g} us apart joined).", ""]
     for name, r in results.items():
         lines += [f"## Case {name} (dt = {r['dt_s']:g} s, tolerance {r['tolerance']:g})", ""]
-        lines += ["| run | status | reached | compared to | agree until | passes/step | wall |", "|---|---|---|---|---|---|---|"]
+        lines += ["| run | status | reached | compared to | agree until | apart | passes/step | wall |",
+                  "|---|---|---|---|---|---|---|---|"]
         for v in VARIANTS:
             s = r["summaries"].get(v)
             if s is None:
-                lines.append(f"| {v} | {r['status'][v]} | | | | | |")
+                lines.append(f"| {v} | {r['status'][v]} | | | | | | |")
                 continue
             until = r["compared_until_s"].get(v)
             agree = r["agree_until_s"].get(v)
             lines.append(f"| {v} | {r['status'][v]} | {s['t_reached_s'] * 1e3:.4g} ms | "
                          f"{'' if until is None else f'{until * 1e3:.4g} ms'} | "
-                         f"{'' if agree is None else f'{agree * 1e3:.4g} ms'} | "
+                         f"{'' if agree is None else f'{agree * 1e3:.4g} ms'} | {_stretches(r['apart_s'].get(v))} | "
                          f"{_fmt(s.get('mean_iterations'), '.2f')} | {_fmt(s.get('wall_time_s'), '.0f', ' s')} |")
         lines += ["", "| value | base | half dt | change | tolerance/10 | change |", "|---|---|---|---|---|---|"]
         for q in QUANTITIES:
@@ -214,6 +233,13 @@ def markdown(results: dict) -> str:
             lines.append("| " + " | ".join(row) + " |")
         lines.append("")
     return "\n".join(lines)
+
+
+def _stretches(spans: list | None, shown: int = 6) -> str:
+    if not spans:
+        return "" if spans is None else "none"
+    text = ", ".join(f"{a * 1e3:.4g}-{b * 1e3:.4g}" for a, b in spans[:shown])
+    return text + (f", ... ({len(spans)} in all)" if len(spans) > shown else "") + " ms"
 
 
 def _fmt(value, spec: str, unit: str = "") -> str:

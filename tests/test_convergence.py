@@ -13,7 +13,7 @@ import numpy as np
 import pytest
 
 from orchestrator.cli import main
-from orchestrator.convergence import QUANTITIES, VARIANTS, agree_until, relative_changes
+from orchestrator.convergence import QUANTITIES, VARIANTS, agree_until, apart, relative_changes
 
 T_END = 1e-4
 
@@ -46,6 +46,7 @@ def test_the_study_reports_the_change_of_each_summary_value(study):
                                                         rel=1e-6, abs=1e-8)
         assert result["compared_until_s"][name] == pytest.approx(T_END)
         assert result["agree_until_s"][name] == pytest.approx(T_END)   # a linear bearing, 100 us of flight
+        assert result["apart_s"][name] == []
     table = (study / "convergence.md").read_text()
     assert all(q in table for q in QUANTITIES) and "| half_dt | completed |" in table
 
@@ -101,6 +102,12 @@ def test_agree_until_is_where_the_clearances_part():
     refined = {"time": fine_t, "bearing.min_clearance": 10e-9 + np.where(fine_t < 0.4e-3, 0.1e-9,
                                                                         np.where(fine_t < 0.7005e-3, 0.5e-9, 3e-9))}
     assert agree_until(base, refined) == pytest.approx(0.700e-3)
+    assert apart(base, refined) == [pytest.approx([0.701e-3, 1e-3])]
+    # two blips 3 nm off, 5 us apart (joined: within 10 us), then agreement again
+    blips = ((fine_t > 0.2e-3) & (fine_t < 0.25e-3)) | ((fine_t > 0.255e-3) & (fine_t < 0.26e-3))
+    bumpy = {"time": fine_t, "bearing.min_clearance": 10e-9 + 3e-9 * blips}
+    assert agree_until(base, bumpy) == pytest.approx(0.2e-3)
+    assert apart(base, bumpy) == [pytest.approx([0.201e-3, 0.259e-3])]
     assert agree_until(base, base) == pytest.approx(1e-3)
     shorter = {"time": fine_t[:1001], "bearing.min_clearance": refined["bearing.min_clearance"][:1001]}
     assert agree_until(base, shorter) == pytest.approx(0.5e-3)   # agrees throughout the common span
