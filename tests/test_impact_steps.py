@@ -98,8 +98,8 @@ class AsperityContact(_Stand):
         pass
 
 
-def rebound_ratio(phase: float, impact_input: bool, dt: float = 1e-6, steps: int = 40) -> float:
-    """Drop from ``phase`` of a step's travel above the disk; rebound speed over impact speed."""
+def drop(phase: float, impact_input: bool, dt: float = 1e-6, steps: int = 40) -> tuple[Slider, CoupledSystem]:
+    """The slider dropped from ``phase`` of a step's travel above the disk, after ``steps`` steps."""
     slider, contact = Slider(phase * SPEED * dt, impact_input), AsperityContact()
     system = CoupledSystem(slider, contact, RampContact(False, 1e5, 180e-6),
                            CouplingSettings(tolerance=1e-9, max_iterations=200))
@@ -108,6 +108,12 @@ def rebound_ratio(phase: float, impact_input: bool, dt: float = 1e-6, steps: int
     for k in range(steps):
         system.step(k * dt, dt)
     assert slider.state.x[0] > 0.0 and not system.contact   # it left the disk
+    return slider, system
+
+
+def rebound_ratio(phase: float, impact_input: bool) -> tuple[float, int]:
+    """Rebound speed over impact speed of a drop, and the impact steps it took."""
+    slider, system = drop(phase, impact_input)
     return float(slider.state.v[0]) / SPEED, system.impact_steps
 
 
@@ -129,13 +135,6 @@ def test_the_recorded_contact_impulse_is_the_momentum_the_contact_took(phase):
     """coupling.contact_impulse (CoupledSystem.contact_impulse) against the momentum balance of the free
     slider: the contact is the only force, every step that carries it is an impact step (impulse h f1),
     so the impulse is m (v_after - v_before) to rounding."""
-    dt, steps = 1e-6, 40
-    slider, contact = Slider(phase * SPEED * dt, True), AsperityContact()
-    system = CoupledSystem(slider, contact, RampContact(False, 1e5, 180e-6),
-                           CouplingSettings(tolerance=1e-9, max_iterations=200))
-    system.start(0.0, steps * dt, {"static.preload": 0.0, "static.pitch_moment": 0.0, "static.roll_moment": 0.0},
-                 {}, {})
-    for k in range(steps):
-        system.step(k * dt, dt)
+    slider, system = drop(phase, impact_input=True)
     assert system.contact_impulse == pytest.approx(MASS * (slider.state.v[0] + SPEED), rel=1e-9)
     assert system.contact_impulse > MASS * SPEED   # it bounced: more than the momentum it came with
