@@ -7,7 +7,7 @@ change from the base run:
     change = |value(refined) - value(base)| / max(|value(base)|, floor)
 
 with floors that keep quantities crossing zero meaningful (1 um for displacements, 1 nm for
-clearances, 1 mN for forces). The peaks are taken from the time series over the span both runs
+clearances, 1 mN for forces, 10 nN s for contact impulses). The peaks are taken from the time series over the span both runs
 reached, so an interrupted variant is still compared up to where it got (``compared_until_s``).
 The defaults of ``hddshock run`` are the coarsest (dt, tol) whose changes stay below 2 %.
 
@@ -20,7 +20,8 @@ nanometre and the runs agree again in the lift-off that follows).
 
 Variants side by side: the runs are independent, so ``workers`` of them run at a time
 (orchestrator/workers.py). A variant whose folder already holds a completed run of the same
-case, FMUs, step, tolerance and end time is read instead of run again with ``reuse``: a study of
+case, ramp settings, FMU files (SHA-256), step, tolerance and end time is read instead of run again
+with ``reuse``: a study of
 hours can be assembled from runs made separately (``hddshock run --out ...``, ``--resume``).
 """
 from __future__ import annotations
@@ -85,7 +86,8 @@ def reusable(folder: Path, case: Case, settings: RunSettings, structure_fmu: Pat
     except json.JSONDecodeError:
         return None
     same = (summary.get("status") == "completed" and summary.get("case") == case.name
-            and summary.get("dt_s") == settings.dt and summary.get("t_end_s") == settings.t_end
+            and summary.get("ramp_enabled") == case.ramp and summary.get("ramp_clearance_m") == settings.ramp_clearance
+            and summary.get("ramp_stiffness_N_per_m") == settings.ramp_stiffness and summary.get("dt_s") == settings.dt and summary.get("t_end_s") == settings.t_end
             and summary.get("coupling", {}).get("tolerance") == settings.coupling.tolerance
             and summary.get("coupling", {}).get("mode") == settings.coupling.mode
             and summary.get("fmu_sha256") == {"structure": file_sha256(structure_fmu), "bearing": file_sha256(bearing_fmu)})

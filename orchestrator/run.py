@@ -225,6 +225,8 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
         "description": case.description,
         "structure_model": case.structure_model,
         "ramp_enabled": case.ramp,
+        "ramp_clearance_m": settings.ramp_clearance,
+        "ramp_stiffness_N_per_m": settings.ramp_stiffness,
         "status": status,
         "error": error,
         "t_end_s": settings.t_end,
