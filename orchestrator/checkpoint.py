@@ -141,7 +141,10 @@ class Checkpoint:
             setattr(system, name, value)
         saved = self.state["recorder"]
         if saved["names"] != recorder.names:
-            raise UsageError(f"--resume {self.folder}: the FMUs now record other variables than the checkpoint")
+            missing = sorted(set(saved["names"]) ^ set(recorder.names))
+            raise UsageError(f"--resume {self.folder}: this run records other variables than the checkpoint "
+                             f"({', '.join(missing[:5])}{', ...' if len(missing) > 5 else ''} differ: its FMUs or "
+                             "this version of hddshock record other columns); start the run again")
         for row in saved["data"]:
             recorder.add(row[0], row[1:])
         return int(self.state["step"])

@@ -178,3 +178,19 @@ def test_a_checkpoint_naming_a_coupling_setting_this_version_lacks_is_still_read
     meta_path.write_text(json.dumps(meta))
     restored = Checkpoint(tmp_path / "III").run_settings(progress=False)
     assert restored.coupling == settings("iqn-ils").coupling
+
+
+def test_a_checkpoint_recording_other_columns_is_refused_naming_them(built_fmus, tmp_path):
+    """A checkpoint from a version that did not record coupling.contact_impulse yet: resuming it would
+    mix columns, so it is refused with the columns named."""
+    run_case(CASE, built_fmus["structure"], built_fmus["linear"], settings("iqn-ils"), tmp_path, checkpoint_every=100)
+    path = tmp_path / "III" / "checkpoint" / "state.pkl"
+    state = pickle.loads(path.read_bytes())
+    k = state["recorder"]["names"].index("coupling.contact_impulse")
+    for key in ("names", "units"):
+        del state["recorder"][key][k]
+    state["recorder"]["data"] = np.delete(state["recorder"]["data"], k, axis=1)
+    path.write_bytes(pickle.dumps(state))
+    with pytest.raises(UsageError, match="records other variables than the checkpoint "
+                                         r"\(coupling.contact_impulse differ"):
+        resume_run(tmp_path / "III", progress=False)
