@@ -110,4 +110,5 @@ def test_a_worker_is_spawned_with_the_stop_signals_blocked_until_it_ignores_them
         blocked, ignored = queue.get(timeout=60)
         child.join(60)
         assert blocked == sorted(expected)
-        assert ignored == run_initializer
+        # (before the initializer the handler is whatever the parent had: a background job ignores SIGINT)
+        assert ignored or not run_initializer
