@@ -196,7 +196,7 @@ class CoupledSystem:
         s.set_reals(self._s_in, x0)
         s.exit_initialization()
         self.history = [x0]
-        self.contact_force = float(b.get_reals(self._b_contact)[0])
+        self.contact_force = self._contact_force()
         preload = max(abs(static_load["static.preload"]), 1e-6)
         self._x_scale = np.array([preload, preload * self.slider_length, preload * self.slider_length,
                                   preload, preload])
@@ -267,8 +267,12 @@ class CoupledSystem:
         except np.linalg.LinAlgError:
             return None
 
+    def _contact_force(self) -> float:
+        """The bearing's asperity contact force (N) after its last step."""
+        return float(self.bearing.get_reals(self._b_contact)[0])
+
     def _in_contact(self) -> bool:
-        return float(self.bearing.get_reals(self._b_contact)[0]) > 0.0
+        return self._contact_force() > 0.0
 
     def _strong_step(self, t: float, h: float, depth: int = 0) -> StepReport:
         """Iterate the step to convergence; if it does not converge, redo it as two half steps.
@@ -378,7 +382,7 @@ class CoupledSystem:
 
     def _accept(self, x: np.ndarray, impact: bool, h: float) -> None:
         self.history = [self.history[-1], x]
-        force = float(self.bearing.get_reals(self._b_contact)[0])
+        force = self._contact_force()
         # the impulse as the structure's integrator takes the load: h f1 in an impact step (its Newmark
         # member), the trapezoidal rule over the step otherwise
         self.contact_impulse += h * (force if impact else 0.5 * (self.contact_force + force))

@@ -48,15 +48,20 @@ def read_csv(path: str | Path) -> dict[str, np.ndarray]:
     return {h.split(" [")[0]: data[:, i] for i, h in enumerate(header)}
 
 
+def runs_of(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(first, last) indices of each run of consecutive samples where ``mask`` holds."""
+    on = np.flatnonzero(mask)
+    if not on.size:
+        return []
+    breaks = np.flatnonzero(np.diff(on) > 1)
+    return [(int(a), int(b)) for a, b in zip(np.r_[on[0], on[breaks + 1]], np.r_[on[breaks], on[-1]])]
+
+
 def intervals(t: np.ndarray, mask: np.ndarray, merge_gap: float = 0.0) -> list[list[float]]:
     """[start, end] times of the runs of samples where ``mask`` holds; runs apart by ``merge_gap`` (s) or
     less are joined into one."""
     out: list[list[float]] = []
-    on = np.flatnonzero(mask)
-    if not on.size:
-        return out
-    breaks = np.flatnonzero(np.diff(on) > 1)
-    for first, last in zip(np.r_[on[0], on[breaks + 1]], np.r_[on[breaks], on[-1]]):
+    for first, last in runs_of(mask):
         if out and t[first] - out[-1][1] <= merge_gap:
             out[-1][1] = float(t[last])
         else:

@@ -22,7 +22,7 @@ from .fmu import Fmu, FmuError, file_sha256, read_description
 from .interrupt import StopRequest
 from .progress import RunProgress
 from .ramp import RampContact
-from .results import Recorder, write_json
+from .results import Recorder, runs_of, write_json
 
 #: the minimum clearance above which the slider counts as lifted off the disk: two orders of
 #: magnitude above the ~11 nm flying height, where the air bearing no longer carries the slider
@@ -171,16 +171,10 @@ def contact_events(col) -> list[dict]:
     (``coupling.contact_impulse``, so a contact within one step's sub-steps counts): its start (the start
     of its first step) and end (s), impulse (N s) and the largest contact force sampled at step ends (N)."""
     t, impulse, force = col("time"), col("coupling.contact_impulse"), col("bearing.contact_force")
-    added = np.flatnonzero(np.diff(impulse) > 0.0) + 1   # rows whose step added impulse
-    if not added.size:
-        return []
-    breaks = np.flatnonzero(np.diff(added) > 1)
-    events = []
-    for first, last in zip(np.r_[added[0], added[breaks + 1]], np.r_[added[breaks], added[-1]]):
-        events.append({"start_s": float(t[first - 1]), "end_s": float(t[last]),
-                       "impulse_Ns": float(impulse[last] - impulse[first - 1]),
-                       "max_sampled_force_N": float(np.max(force[first:last + 1]))})
-    return events
+    added = np.r_[False, np.diff(impulse) > 0.0]   # rows whose step added impulse
+    return [{"start_s": float(t[first - 1]), "end_s": float(t[last]),
+             "impulse_Ns": float(impulse[last] - impulse[first - 1]),
+             "max_sampled_force_N": float(np.max(force[first:last + 1]))} for first, last in runs_of(added)]
 
 
 def write_contacts(path: Path, events: list[dict]) -> Path:
