@@ -7,8 +7,9 @@ change from the base run:
     change = |value(refined) - value(base)| / max(|value(base)|, floor)
 
 with floors that keep quantities crossing zero meaningful (1 um for displacements, 1 nm for
-clearances, 1 mN for forces, 10 nN s for contact impulses). The peaks are taken from the time series over the span both runs
-reached, so an interrupted variant is still compared up to where it got (``compared_until_s``).
+clearances, 1 mN for forces, 10 nN s for contact impulses). The peaks are taken from the time
+series over the span both runs reached, so an interrupted variant is still compared up to where it
+got (``compared_until_s``).
 The defaults of ``hddshock run`` are the coarsest (dt, tol) whose changes stay below 2 %.
 
 Where the slider lands and bounces, two runs follow each other only so far (a landing is chaotic
@@ -21,8 +22,8 @@ nanometre and the runs agree again in the lift-off that follows).
 Variants side by side: the runs are independent, so ``workers`` of them run at a time
 (orchestrator/workers.py). A variant whose folder already holds a completed run of the same
 case, ramp settings, FMU files (SHA-256), step, tolerance and end time is read instead of run again
-with ``reuse``: a study of
-hours can be assembled from runs made separately (``hddshock run --out ...``, ``--resume``).
+with ``reuse``: a study of hours can be assembled from runs made separately (``hddshock run
+--out ...``, ``--resume``).
 """
 from __future__ import annotations
 
@@ -76,22 +77,23 @@ def variant_settings(settings: RunSettings) -> dict[str, RunSettings]:
     }
 
 
-def reusable(folder: Path, case: Case, settings: RunSettings, structure_fmu: Path, bearing_fmu: Path) -> dict | None:
-    """The summary of the completed run in ``folder`` when it is the run ``settings`` asks for, else None."""
+def reusable(folder: Path, case: Case, settings: RunSettings, fmu_sha256: dict) -> bool:
+    """Whether ``folder`` holds the completed run ``settings`` asks for, made with the FMU files whose
+    digests ``fmu_sha256`` gives ({"structure": ..., "bearing": ...}, summary.json's field)."""
     path = folder / "summary.json"
     if not path.is_file():
-        return None
+        return False
     try:
         summary = json.loads(path.read_text())
     except json.JSONDecodeError:
-        return None
-    same = (summary.get("status") == "completed" and summary.get("case") == case.name
+        return False
+    coupling = summary.get("coupling", {})
+    return (summary.get("status") == "completed" and summary.get("case") == case.name
             and summary.get("ramp_enabled") == case.ramp and summary.get("ramp_clearance_m") == settings.ramp_clearance
-            and summary.get("ramp_stiffness_N_per_m") == settings.ramp_stiffness and summary.get("dt_s") == settings.dt and summary.get("t_end_s") == settings.t_end
-            and summary.get("coupling", {}).get("tolerance") == settings.coupling.tolerance
-            and summary.get("coupling", {}).get("mode") == settings.coupling.mode
-            and summary.get("fmu_sha256") == {"structure": file_sha256(structure_fmu), "bearing": file_sha256(bearing_fmu)})
-    return summary if same else None
+            and summary.get("ramp_stiffness_N_per_m") == settings.ramp_stiffness
+            and summary.get("dt_s") == settings.dt and summary.get("t_end_s") == settings.t_end
+            and coupling.get("tolerance") == settings.coupling.tolerance and coupling.get("mode") == settings.coupling.mode
+            and summary.get("fmu_sha256") == fmu_sha256)
 
 
 def study(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path,
@@ -104,10 +106,11 @@ def study(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: R
     out_dir = Path(out_dir)
     started = time.time()
     jobs, reused = [], set()
+    digests = {"structure": file_sha256(structure_fmu), "bearing": file_sha256(bearing_fmu)} if reuse else None
     for case in cases:
         for name, s in variant_settings(settings).items():
             folder = out_dir / case.name / name
-            if reuse and reusable(folder / case.name, case, s, structure_fmu, bearing_fmu) is not None:
+            if reuse and reusable(folder / case.name, case, s, digests):
                 say(f"case {case.name} {name}: reusing the completed run in {folder / case.name}")
                 reused.add((case.name, name))
             else:

@@ -68,6 +68,7 @@ def test_a_variant_cut_short_is_compared_up_to_where_it_got(study, built_fmus, t
 
     from orchestrator.cases import CASES
     from orchestrator.convergence import compare, reusable
+    from orchestrator.fmu import file_sha256
     from orchestrator.results import read_csv
     from orchestrator.run import RunSettings, peak_values
 
@@ -79,7 +80,8 @@ def test_a_variant_cut_short_is_compared_up_to_where_it_got(study, built_fmus, t
     summary = json.loads((half / "summary.json").read_text())
     (half / "summary.json").write_text(json.dumps(summary | {"status": "interrupted"}))
     settings = RunSettings(T_END, 1e-6)
-    assert reusable(half, CASES["I"], RunSettings(T_END, 0.5e-6), built_fmus["structure"], built_fmus["linear"]) is None
+    digests = {"structure": file_sha256(built_fmus["structure"]), "bearing": file_sha256(built_fmus["linear"])}
+    assert not reusable(half, CASES["I"], RunSettings(T_END, 0.5e-6), digests)
     runs = {name: out / "I" / name / "I" for name in VARIANTS}
     result = compare(CASES["I"], runs, settings)
     assert result["status"]["half_dt"] == "interrupted"
