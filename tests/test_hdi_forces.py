@@ -9,7 +9,7 @@ from scipy.integrate import quad
 
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, design_from_dict
 from fmus.airbearing.reynolds.hdi import (GreenwoodWilliamson, HdiModel, HdiParameterError, Intermolecular, SubCells,
-                                          gaussian_moment_integral)
+                                          gaussian_moment_integral, parabolic_cylinder_form)
 
 
 def _flat_design(length=0.8e-3, width=0.6e-3):
@@ -31,12 +31,21 @@ def _model(design, n=(41, 31), **kwargs):
 
 
 @pytest.mark.parametrize("n", [0.5, 1.5])
-@pytest.mark.parametrize("t", [-30.0, -10.5, -9.5, -3.0, 0.0, 1.0, 4.0])
+@pytest.mark.parametrize("t", [-30.0, -10.5, -9.5, -5.8, -3.0, 0.0, 1.0, 4.0, 5.8, 6.5, 7.5, 7.999])
 def test_gaussian_moment_integral_matches_quadrature(n, t):
-    """F_n(t) = int_t^inf (s - t)^n phi(s) ds: closed form (parabolic cylinder) and asymptotic branch vs. scipy quad."""
+    """F_n(t) = int_t^inf (s - t)^n phi(s) ds: the tabulated closed form (parabolic cylinder) and the asymptotic
+    branch vs. scipy quad, at table nodes and between them (t = +-5.8: where pbdv changes method)."""
     ref = quad(lambda s: (s - t) ** n * math.exp(-0.5 * s * s) / math.sqrt(2 * math.pi), t, max(t, 0) + 40,
                limit=400, epsabs=0, epsrel=1e-12)[0]
     assert gaussian_moment_integral(n, np.array([t]))[0] == pytest.approx(ref, rel=1e-8)
+
+
+@pytest.mark.parametrize("n", [0.5, 1.5])
+def test_gaussian_moment_table_follows_the_parabolic_cylinder_form(n):
+    """The ln F_n table (cubic Hermite with the exact slope -n F_(n-1)/F_n) against pbdv's closed form at
+    200001 points of [-10, 8): within pbdv's own accuracy (4e-9 near t = 5.8 against quadrature, above)."""
+    t = np.linspace(-10.0, 8.0, 200001)[:-1]
+    assert np.max(np.abs(gaussian_moment_integral(n, t) / parabolic_cylinder_form(n, t) - 1.0)) < 1e-8
 
 
 def test_contact_pressure_is_greenwood_williamson_and_its_derivative():

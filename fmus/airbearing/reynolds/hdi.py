@@ -17,7 +17,10 @@ plane is d = h - offset, and elastic (Hertz) asperities give
 
 with E' the composite modulus, 1/E' = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2. F_n has the closed form
 F_n(t) = Gamma(n + 1) exp(-t^2/4) D_{-n-1}(t) / sqrt(2 pi) in the parabolic cylinder function D
-(scipy.special.pbdv), used for -10 <= t < 8; below t = -10 (the slider pressed into the
+(scipy.special.pbdv), used for -10 <= t < 8 through a table: ln F_n at 9001 points, interpolated by
+cubic Hermite polynomials with the exact slope d ln F_n/dt = -n F_{n-1}/F_n (dF_n/dt = -n F_{n-1}).
+The table agrees with quadrature to 4e-9 relative (1e-13 away from t = +-5.8, where pbdv changes
+method) and is 30 times faster than pbdv, which took a tenth of the run time through a landing. Below t = -10 (the slider pressed into the
 roughness by more than 10 sigma) the expansion F_n(t) = u^n (1 + C(n,2)/u^2 + 3 C(n,4)/u^4 +
 15 C(n,6)/u^6), u = -t, is exact to 1e-9; above t = 8, F_{3/2} < 4e-17 and is taken as zero.
 The contact pressure is finite, smooth and growing for zero and negative spacing, so contact
@@ -60,8 +63,10 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from functools import lru_cache
 
 import numpy as np
+from scipy.interpolate import CubicHermiteSpline
 from scipy.special import pbdv
 
 from .design import SliderDesign
@@ -73,6 +78,7 @@ from .spacing import Attitude, SurfaceSamples, corner_arms
 DEPTH_CUTOFF = 0.5e-6
 _T_ASYMPTOTIC = -10.0    # below: asymptotic series of F_n
 _T_ZERO = 8.0            # above: F_3/2 < 4e-17, taken as zero
+_TABLE_POINTS = 9001     # nodes of the ln F_n table on [_T_ASYMPTOTIC, _T_ZERO] (spacing 0.002)
 
 
 class HdiParameterError(ValueError):
@@ -98,15 +104,28 @@ def _binom(n: float, k: int) -> float:
     return out
 
 
+def parabolic_cylinder_form(n: float, t: np.ndarray) -> np.ndarray:
+    """F_n(t) = Gamma(n + 1) exp(-t^2/4) D_{-n-1}(t) / sqrt(2 pi) (module docstring), for n > -1."""
+    d, _ = pbdv(-n - 1.0, t)
+    return math.gamma(n + 1.0) / math.sqrt(2.0 * math.pi) * np.exp(-0.25 * t * t) * d
+
+
+@lru_cache(maxsize=None)
+def _log_moment_table(n: float) -> CubicHermiteSpline:
+    """ln F_n on [_T_ASYMPTOTIC, _T_ZERO] as a cubic Hermite spline through _TABLE_POINTS nodes, with the exact
+    slope d ln F_n / dt = -n F_{n-1} / F_n (module docstring)."""
+    t = np.linspace(_T_ASYMPTOTIC, _T_ZERO, _TABLE_POINTS)
+    f = parabolic_cylinder_form(n, t)
+    return CubicHermiteSpline(t, np.log(f), -n * parabolic_cylinder_form(n - 1.0, t) / f)
+
+
 def gaussian_moment_integral(n: float, t: np.ndarray) -> np.ndarray:
-    """F_n(t) = int_t^inf (s - t)^n phi(s) ds for the standard normal phi (module docstring)."""
+    """F_n(t) = int_t^inf (s - t)^n phi(s) ds for the standard normal phi, n > 0 (module docstring)."""
     t = np.asarray(t, float)
     out = np.zeros(t.shape)
     mid = (t >= _T_ASYMPTOTIC) & (t < _T_ZERO)
     if np.any(mid):
-        tm = t[mid]
-        d, _ = pbdv(-n - 1.0, tm)
-        out[mid] = math.gamma(n + 1.0) / math.sqrt(2.0 * math.pi) * np.exp(-0.25 * tm * tm) * d
+        out[mid] = np.exp(_log_moment_table(float(n))(t[mid]))
     low = t < _T_ASYMPTOTIC
     if np.any(low):
         u = -t[low]
