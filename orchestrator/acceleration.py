@@ -19,6 +19,9 @@ contact". Each strategy turns the current iterate x_k and its image H(x_k) into 
   Jacobian dH/dx held fixed over the step (the master builds G from the bearing's stiffness and
   the structure's step compliance, orchestrator/coupling.py). It needs no secant history, so it
   serves the steps where the history is worthless: those that start far from their solution.
+
+``estimates_error``: the update x_{k+1} - x_k of a quasi-Newton strategy (IQN-ILS, the model
+chord) is its estimate of the error left in x_k, which the master's ``update_test`` uses to stop.
 """
 from __future__ import annotations
 
@@ -29,6 +32,7 @@ import numpy as np
 
 class Relaxation:
     name = "relaxation"
+    estimates_error = False   # its update is w r: no estimate of the error (a slow mode hides behind a small r)
 
     def __init__(self, omega: float = 1.0):
         self.omega = omega
@@ -45,6 +49,7 @@ class Relaxation:
 
 class Aitken:
     name = "aitken"
+    estimates_error = False
 
     def __init__(self, omega0: float = 0.5, omega_max: float = 1.0):
         self.omega0 = omega0
@@ -72,6 +77,7 @@ class Aitken:
 
 class IQNILS:
     name = "iqn-ils"
+    estimates_error = True    # its update is a quasi-Newton step: the error of x_k as its secant model sees it
 
     def __init__(self, omega0: float = 0.5, reuse_steps: int = 4, filter_eps: float = 1e-10,
                  reuse_below: float = 1e-2):
@@ -137,6 +143,7 @@ class ModelChord:
     model Jacobian G - I, and each pass moves x by -(G - I)^{-1} r. Convergence is linear, at the
     rate of the model's error; it is not a strategy of its own on the command line."""
     name = "model-chord"
+    estimates_error = True
 
     def __init__(self, G: np.ndarray):
         self._inverse = np.linalg.inv(G - np.eye(G.shape[0]))

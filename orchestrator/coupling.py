@@ -11,8 +11,10 @@ H(x) = (bearing load, ramp forces).
 - **strong** coupling saves both FMU states at the start of a step and iterates
   x_{k+1} = accelerate(x_k, H(x_k)), restoring the states before each pass, until the relative
   interface residual |H(x) - x| and the change of the slider attitude between iterations are
-  both below the tolerance. The converged step is the monolithic solution of the same
-  integrators, up to the tolerance.
+  both below the tolerance, or, with a quasi-Newton strategy (IQN-ILS, the model chord), the
+  residual and the update x_{k+1} - x_k (the strategy's estimate of the error left in x_k) are
+  (``update_test``). The converged step is the monolithic solution of the same integrators, up to
+  the tolerance.
 - **loose** coupling makes one pass per step with the previous step's bearing load (explicit,
   first order in the step).
 
@@ -98,6 +100,7 @@ class CouplingSettings:
     chord_rate: float = 0.5           # a chord contracting the misfit slower than this twice in a row gives up
     chord_rest: int = 20              # accepted (sub-)steps the chord sits out after it gave up on one
     step_memory: bool = True          # a step starts with one halving less than the step before needed at most
+    update_test: bool = True          # a quasi-Newton pass converges also when its update is below the tolerance
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -332,6 +335,7 @@ class CoupledSystem:
             if k > 1:
                 self.structure.set_state(s_state)
                 self.bearing.set_state(b_state)
+            x_pass = x
             try:
                 hx, ys = self._pass(t, h, x, impact)
             except FmuStepDiscarded as exc:  # an FMU refused this step: a shorter one may do
@@ -373,7 +377,13 @@ class CoupledSystem:
                 raise CouplingError(
                     f"strong coupling stalls at t = {t + h:.9g} s (step {h:.3g} s): the relative interface "
                     f"residual has not fallen below {min(residuals):.3g} in the last {window} of {k} passes")
-            x = acc.update(x / self._x_scale, hx / self._x_scale) * self._x_scale
+            x_next = acc.update(x / self._x_scale, hx / self._x_scale) * self._x_scale
+            if (self.settings.update_test and residual < self.settings.tolerance and acc.estimates_error
+                    and x is x_pass and self._residual(x, x_next) < self.settings.tolerance):
+                # the quasi-Newton update is the strategy's estimate of x's error: x is converged without
+                # the pass that would only confirm that the attitude no longer changes
+                return StepReport(k, residual), x
+            x = x_next
         raise CouplingError(
             f"strong coupling did not converge at t = {t + h:.9g} s after {self.settings.max_iterations} "
             f"iterations (step {h:.3g} s, {self.settings.max_halvings} halvings allowed): relative interface "

@@ -72,6 +72,26 @@ def test_strong_coupling_reproduces_the_monolithic_solution(built_fmus, tmp_path
         assert rel_error(got[name], ref[name], ref[name]) < 2e-8, name   # timeseries.csv keeps 10 digits
 
 
+def test_the_update_test_stops_a_pass_earlier_at_the_same_accuracy(built_fmus, tmp_path):
+    """IQN-ILS stops when the residual and its own next update (its estimate of the error left) are below the
+    tolerance, instead of making the pass that only shows the attitude no longer changes. Against the
+    monolithic solution at tolerance 1e-8: the error stays within twice that of the attitude-change test
+    (measured: 2.3e-7 against 1.6e-7 of the response) and at the tolerance's order, with a fifth fewer
+    passes or better (measured: 1167 against 1734)."""
+    dt, t_end = 1e-6, 6e-4
+    ref = monolithic(t_end, dt, SHORT)
+    errors, passes = {}, {}
+    for update_test in (False, True):
+        settings = RunSettings(t_end=t_end, dt=dt, progress=False,
+                               coupling=CouplingSettings(tolerance=1e-8, update_test=update_test))
+        summary = run_case(CASE, built_fmus["structure"], built_fmus["linear"], settings, tmp_path / str(update_test))
+        got = read_csv(tmp_path / str(update_test) / CASE.name / "timeseries.csv")
+        errors[update_test] = max(rel_error(got[n], ref[n], ref[n]) for n in ("slider.flying_height", "bearing.force"))
+        passes[update_test] = summary["coupling"]["passes"]
+    assert errors[True] < 2.0 * errors[False] and errors[True] < 1e-6
+    assert passes[True] < 0.8 * passes[False]
+
+
 def test_loose_coupling_error_shrinks_at_first_order(built_fmus, tmp_path):
     """Loose (explicit, lagged) coupling against the monolithic solution at dt, dt/2, dt/4."""
     t_end = 1e-4

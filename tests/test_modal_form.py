@@ -84,7 +84,9 @@ def test_the_structure_fmu_with_the_modal_form_runs_the_same_case(built_fmus, tm
     stalls on rounding in some steps and halves them (48 here, the modal run 1); the master's step
     memory would carry those finer sub-steps into the following steps of that run only (2.8e-7 of the
     scale apart then, the sub-steps' own discretization difference), so it is off here: the halvings
-    stay in the steps that stalled, and the comparison is of the two integrator forms."""
+    stay in the steps that stalled, and the comparison is of the two integrator forms. The coupling's
+    update test is off too: it accepts some of the stalling steps (34 halved instead of 48, the modal
+    run none), and those different halvings put the runs 1.4e-7 of the scale apart."""
     from orchestrator.cases import Case, Shock
     from orchestrator.coupling import CouplingSettings
     from orchestrator.results import read_csv
@@ -92,7 +94,8 @@ def test_the_structure_fmu_with_the_modal_form_runs_the_same_case(built_fmus, tm
 
     case = Case("II", "aluminum base", "lumped-aluminum", ramp=False,
                 shock=Shock(amplitude_g=400.0, width=2e-4, start=0.0))
-    settings = RunSettings(t_end=3e-4, dt=1e-6, coupling=CouplingSettings(tolerance=1e-12, step_memory=False),
+    settings = RunSettings(t_end=3e-4, dt=1e-6, coupling=CouplingSettings(tolerance=1e-12, step_memory=False,
+                                                                           update_test=False),
                            progress=False)
     runs = {}
     for modal in (False, True):
