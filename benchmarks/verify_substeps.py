@@ -7,7 +7,7 @@ and most of a coupled run's cost. This script takes the slider attitude a couple
 inputs), replays a window of it through dynamic.TransientBearing alone (no structure, no coupling;
 the attitude linear between the recorded steps, as the FMU takes it), once per settings variant,
 and compares the load histories with a reference of 4x finer sub-steps (at most 0.25 us each,
-motion fraction 1/16, up to 64 per step):
+motion fraction 1/16, up to 64 per step, the clearance floor of the rule 2.5 nm):
 
 - per variant: wall time, sub-steps, factorizations;
 - the RMS and largest difference of the total load (air + contact + intermolecular), of the air
@@ -43,8 +43,9 @@ from bench_reynolds_dynamic import default_grid  # noqa: E402
 
 #: variant name -> TransientSettings keywords; the first is the reference
 VARIANTS = {
-    "reference": {"max_substep": 0.25e-6, "motion_fraction": 0.0625, "max_substeps": 64},
+    "reference": {"max_substep": 0.25e-6, "motion_fraction": 0.0625, "max_substeps": 64, "substep_clearance": 2.5e-9},
     "default": {},
+    "substep_clearance=5nm": {"substep_clearance": 5e-9},
     "max_substeps=8": {"max_substeps": 8},
     "max_substeps=4": {"max_substeps": 4},
     "max_substeps=1": {"max_substeps": 1},

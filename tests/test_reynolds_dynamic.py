@@ -218,7 +218,7 @@ def test_a_corner_driven_to_zero_and_negative_spacing_gives_contact_without_fail
 def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flying):
     """Against the same motion resolved down to the film floor (substep_clearance = 0, the rule
     before session 4): rolling the lowest corner 4.5 nm into the disk and back over 120 us, the
-    5 nm floor of the sub-step rule takes at most two sub-steps per 1 us step where the film floor
+    default 10 nm floor of the sub-step rule takes at most two sub-steps per 1 us step where the film floor
     takes four times as many or more, and the loads agree to 1e-4 of their peak (the air part, the only one the sub-steps
     change, to 2e-3 of its own)."""
     tb, eq = flying
@@ -239,11 +239,46 @@ def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flyi
         return np.array(substeps), np.array(loads)
 
     n_floor, resolved = run(0.0)
-    n, loads = run(5e-9)
+    n, loads = run(tb.settings.substep_clearance)
     assert n.max() <= 2 and n_floor.max() >= 4 * n.max() and n.sum() < 0.5 * n_floor.sum()
     peak = np.abs(resolved).max(axis=0)
     assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= 1e-4 * peak[:3])
     assert np.all(np.abs(loads[:, 3:] - resolved[:, 3:]).max(axis=0) <= 2e-3 * peak[3:])
+
+
+@pytest.mark.parametrize("speed", [0.1, 1.0])
+def test_a_landing_approach_needs_no_sub_steps_below_the_substep_clearance(flying, speed):
+    """A landing-like heave at 0.1 and 1 m/s, in the 20 ns steps a coupled landing takes: from 50 nm above
+    the flying attitude down until the lowest node is 5 nm into the disk, and back. Against the same motion
+    resolved down to the film floor (substep_clearance = 0): the default 10 nm floor takes fewer sub-steps,
+    and the loads agree to 2e-5 of their peak, the air part to 3e-3 of its own, the impulse of the total
+    load to 3e-5 (measured: 4.7e-6, 1.0e-3, 6.3e-6 at 0.1 m/s; 1.2e-7, 4.4e-6, 2.9e-9 at 1 m/s)."""
+    tb, eq = flying
+    top = eq.attitude.as_array() + np.array([50e-9, 0.0, 0.0])
+    nodes = tb.bearing.cells.nodes
+    dz = brentq(lambda z: float(nodes.spacing(Attitude.from_array(top + np.array([z, 0, 0]))).min()) + 5e-9, -1e-6, 0.0)
+    dt = 20e-9
+    n_half = int(round(-dz / speed / dt))
+    P_top = tb.bearing.solve(Attitude.from_array(top), P0=eq.P).P
+
+    def run(floor):
+        tb_f = TransientBearing(tb.bearing, tb.hdi, replace(tb.settings, substep_clearance=floor))
+        state, substeps, loads = tb_f.start(Attitude.from_array(top), P_top), 0, []
+        for k in range(2 * n_half + 1):
+            substeps += tb_f.substeps(state, dt)
+            a = top + np.array([dz * (1 - abs(k + 1 - n_half) / n_half), 0.0, 0.0])
+            state = tb_f.advance(state, Attitude.from_array(a), dt)
+            out = tb_f.loads(state)
+            loads.append(np.r_[out.total, out.air])
+        return substeps, np.array(loads)
+
+    n_floor, resolved = run(0.0)
+    n, loads = run(tb.settings.substep_clearance)
+    assert n < n_floor
+    peak = np.abs(resolved).max(axis=0)
+    assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= 2e-5 * peak[:3])
+    assert np.all(np.abs(loads[:, 3:] - resolved[:, 3:]).max(axis=0) <= 3e-3 * peak[3:])
+    assert abs(loads[:, 0].sum() / resolved[:, 0].sum() - 1) < 3e-5
 
 
 def test_state_is_not_changed_by_advance_and_a_repeat_is_bit_identical(flying):

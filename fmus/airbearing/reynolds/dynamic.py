@@ -24,13 +24,15 @@ Sub-stepping: a communication step h is split into n equal sub-steps with
     n = max(ceil(h / max_substep), ceil(m h / (h_prev motion_fraction c))),  1 <= n <= max_substeps,
 
 m the largest spacing change over the slider during the previous communication step (of length
-h_prev) and c the minimum clearance at its end, not below ``substep_clearance`` (5 nm). Below a
-few nanometres the film under a corner carries next to nothing against the asperity contact and
-is floored at ``min_film`` anyway, so resolving its relative change there buys no accuracy: with
-c floored at the film floor (0.3 nm) instead, a corner in contact took the maximum 16 sub-steps
-at every step, 3x the work for loads within 1.4e-5 of their peak (air part within 6e-4;
-tests/test_reynolds_dynamic.py drives a corner 4.5 nm into the disk both ways). The count depends on the
-saved state only, never on the step's input, so a coupling iteration sees a smooth bearing.
+h_prev) and c the minimum clearance at its end, not below ``substep_clearance`` (10 nm). Where
+the clearance is below ten nanometres it is so at a corner, whose film carries little of the load
+against the rest of the air bearing and the asperity contact (and is floored at ``min_film``), so
+resolving its relative change there buys no accuracy: with c floored at the film floor (0.3 nm)
+instead, a corner in contact took the maximum 16 sub-steps at every step, 3x the work for loads
+within 1.4e-5 of their peak (air part within 6e-4), and a landing-like approach at 0.1 m/s in
+20 ns steps 2.5x the sub-steps for loads within 5e-6 of their peak (tests/test_reynolds_dynamic.py).
+The count depends on the saved state only, never on the step's input, so a coupling iteration
+sees a smooth bearing.
 
 Nonlinear solve per sub-step: **modified (chord) Newton** with a kept sparse LU factorization of
 the Jacobian of the time-discrete residual,
@@ -294,7 +296,7 @@ class TransientSettings:
     tolerance: float = 1e-6          # chord iteration: last correction (or the error it leaves) <= tol max(1, max P)
     max_substep: float = 1e-6        # s
     motion_fraction: float = 0.25    # spacing change per sub-step / minimum clearance
-    substep_clearance: float = 5e-9  # m: the sub-step rule's clearance is not taken below this
+    substep_clearance: float = 1e-8  # m: the sub-step rule's clearance is not taken below this
     max_substeps: int = 16
     max_chord: int = 8
     refresh_rate: float = 0.3
