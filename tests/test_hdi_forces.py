@@ -43,7 +43,7 @@ def test_gaussian_moment_integral_matches_quadrature(n, t):
 @pytest.mark.parametrize("n", [0.5, 1.5])
 def test_gaussian_moment_table_follows_the_parabolic_cylinder_form(n):
     """The ln F_n table (cubic Hermite with the exact slope -n F_(n-1)/F_n) against pbdv's closed form at
-    200001 points of [-10, 8): within pbdv's own accuracy (4e-9 near t = 5.8 against quadrature, above)."""
+    200001 points of [-10, 8): within 1e-8 (measured: 3.9e-9 at most, near t = 5.8 where pbdv changes method)."""
     t = np.linspace(-10.0, 8.0, 200001)[:-1]
     assert np.max(np.abs(gaussian_moment_integral(n, t) / parabolic_cylinder_form(n, t) - 1.0)) < 1e-8
 

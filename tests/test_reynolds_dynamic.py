@@ -215,6 +215,19 @@ def test_a_corner_driven_to_zero_and_negative_spacing_gives_contact_without_fail
     assert np.all(np.isfinite(K)) and np.all(np.isfinite(C)) and K[0, 0] > eq.stiffness[0, 0]
 
 
+def _replay_with_substep_floor(tb, floor, start, P0, path, dt):
+    """(sub-steps per step, loads (total F, Mp, Mr, air F, Mp, Mr) after each step) of the attitudes ``path`` in
+    steps of dt from ``start`` with pressure P0, by a copy of ``tb`` whose sub-step rule has the clearance floor."""
+    tb_f = TransientBearing(tb.bearing, tb.hdi, replace(tb.settings, substep_clearance=floor))
+    state, substeps, loads = tb_f.start(start, P0), [], []
+    for a in path:
+        substeps.append(tb_f.substeps(state, dt))
+        state = tb_f.advance(state, Attitude.from_array(a), dt)
+        out = tb_f.loads(state)
+        loads.append(np.r_[out.total, out.air])
+    return np.array(substeps), np.array(loads)
+
+
 def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flying):
     """Against the same motion resolved down to the film floor (substep_clearance = 0, the rule
     before session 4): rolling the lowest corner 4.5 nm into the disk and back over 120 us, the
@@ -227,19 +240,9 @@ def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flyi
     lowest = lambda droll: float(nodes.spacing(Attitude.from_array(a0 + np.array([0.0, 0.0, droll]))).min())
     droll = brentq(lambda r: lowest(r) + 4.5e-9, 0.0, 1e-3)
 
-    def run(floor):
-        tb_f = TransientBearing(tb.bearing, tb.hdi, replace(tb.settings, substep_clearance=floor))
-        state, substeps, loads = tb_f.start(eq.attitude, eq.P), [], []
-        for k in range(120):
-            a = a0 + np.array([0.0, 0.0, droll * (1 - abs(k - 60) / 60)])
-            substeps.append(tb_f.substeps(state, 1e-6))
-            state = tb_f.advance(state, Attitude.from_array(a), 1e-6)
-            out = tb_f.loads(state)
-            loads.append(np.r_[out.total, out.air])
-        return np.array(substeps), np.array(loads)
-
-    n_floor, resolved = run(0.0)
-    n, loads = run(tb.settings.substep_clearance)
+    path = [a0 + np.array([0.0, 0.0, droll * (1 - abs(k - 60) / 60)]) for k in range(120)]
+    n_floor, resolved = _replay_with_substep_floor(tb, 0.0, eq.attitude, eq.P, path, 1e-6)
+    n, loads = _replay_with_substep_floor(tb, tb.settings.substep_clearance, eq.attitude, eq.P, path, 1e-6)
     assert n.max() <= 2 and n_floor.max() >= 4 * n.max() and n.sum() < 0.5 * n_floor.sum()
     peak = np.abs(resolved).max(axis=0)
     assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= 1e-4 * peak[:3])
@@ -261,20 +264,10 @@ def test_a_landing_approach_needs_no_sub_steps_below_the_substep_clearance(flyin
     n_half = int(round(-dz / speed / dt))
     P_top = tb.bearing.solve(Attitude.from_array(top), P0=eq.P).P
 
-    def run(floor):
-        tb_f = TransientBearing(tb.bearing, tb.hdi, replace(tb.settings, substep_clearance=floor))
-        state, substeps, loads = tb_f.start(Attitude.from_array(top), P_top), 0, []
-        for k in range(2 * n_half + 1):
-            substeps += tb_f.substeps(state, dt)
-            a = top + np.array([dz * (1 - abs(k + 1 - n_half) / n_half), 0.0, 0.0])
-            state = tb_f.advance(state, Attitude.from_array(a), dt)
-            out = tb_f.loads(state)
-            loads.append(np.r_[out.total, out.air])
-        return substeps, np.array(loads)
-
-    n_floor, resolved = run(0.0)
-    n, loads = run(tb.settings.substep_clearance)
-    assert n < n_floor
+    path = [top + np.array([dz * (1 - abs(k + 1 - n_half) / n_half), 0.0, 0.0]) for k in range(2 * n_half + 1)]
+    n_floor, resolved = _replay_with_substep_floor(tb, 0.0, Attitude.from_array(top), P_top, path, dt)
+    n, loads = _replay_with_substep_floor(tb, tb.settings.substep_clearance, Attitude.from_array(top), P_top, path, dt)
+    assert n.sum() < n_floor.sum()
     peak = np.abs(resolved).max(axis=0)
     assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= 2e-5 * peak[:3])
     assert np.all(np.abs(loads[:, 3:] - resolved[:, 3:]).max(axis=0) <= 3e-3 * peak[3:])

@@ -19,8 +19,10 @@ with E' the composite modulus, 1/E' = (1 - nu_1^2)/E_1 + (1 - nu_2^2)/E_2. F_n h
 F_n(t) = Gamma(n + 1) exp(-t^2/4) D_{-n-1}(t) / sqrt(2 pi) in the parabolic cylinder function D
 (scipy.special.pbdv), used for -10 <= t < 8 through a table: ln F_n at 9001 points, interpolated by
 cubic Hermite polynomials with the exact slope d ln F_n/dt = -n F_{n-1}/F_n (dF_n/dt = -n F_{n-1}).
-The table agrees with quadrature to 4e-9 relative (1e-13 away from t = +-5.8, where pbdv changes
-method) and is 30 times faster than pbdv, which took a tenth of the run time through a landing. Below t = -10 (the slider pressed into the
+The table agrees with quadrature to 4e-9 relative. Its largest error is near t = 5.8, where pbdv
+changes method and its node values and slopes are not quite consistent. Against pbdv the table
+agrees to 3e-10 elsewhere and to 1e-13 on [-5, 3]. Per point it is 30 times faster than pbdv,
+which took 3.5 % of a landing's wall time. Below t = -10 (the slider pressed into the
 roughness by more than 10 sigma) the expansion F_n(t) = u^n (1 + C(n,2)/u^2 + 3 C(n,4)/u^4 +
 15 C(n,6)/u^6), u = -t, is exact to 1e-9; above t = 8, F_{3/2} < 4e-17 and is taken as zero.
 The contact pressure is finite, smooth and growing for zero and negative spacing, so contact
