@@ -439,6 +439,36 @@ def test_coupling_passes_from_one_state_share_the_factorization_and_repeat_bit_i
     assert not np.array_equal(others[0].P, first.P)
 
 
+def test_a_pass_next_to_an_earlier_one_reuses_its_far_from_anchor_factorization(flying, monkeypatch):
+    """A sub-step too far from its anchored point (a pass 20 % off the step's motion, beyond three refresh
+    distances in its last sub-step) is factorized at the iterate. The coupling's next pass of the same step moves
+    the slider by a tiny fraction of that (its input 0.02 % of the motion further): it reuses that factorization
+    instead of building its own, so the two passes cost one factorization there. Reference: the same pass in a
+    fresh TransientBearing, which factorizes at its own iterate: the pressures agree to the chord tolerance (the
+    chord iteration converges to the same solution from either Jacobian); a repeat from the same state with the
+    same input (a rollback) is bit-identical to the pass that reused it."""
+    tb0, _ = flying
+    tb = TransientBearing(tb0.bearing, tb0.hdi)
+    state, a_end = _head_slap_start(tb)
+    motion = a_end - state.attitude
+    calls = []
+    real = type(tb.bearing).factorize
+    monkeypatch.setattr(type(tb.bearing), "factorize", lambda self, J: calls.append(1) or real(self, J))
+    tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
+    far = tb.advance(state, Attitude.from_array(a_end + 0.2 * motion), 0.1e-6)
+    assert far.counters.get("refresh_shared", 0) == 0
+    before = len(calls)
+    near_input = Attitude.from_array(a_end + 0.2002 * motion)
+    near = tb.advance(state, near_input, 0.1e-6)
+    assert len(calls) == before and near.counters["refresh_shared"] >= 1
+    fresh = TransientBearing(tb0.bearing, tb0.hdi).advance(state, near_input, 0.1e-6)
+    assert fresh.counters.get("refresh_shared", 0) == 0
+    scale = max(1.0, float(fresh.P.max()))
+    assert np.max(np.abs(near.P - fresh.P)) < 10 * TransientSettings().tolerance * scale
+    again = tb.advance(state, near_input, 0.1e-6)
+    assert np.array_equal(again.P, near.P) and again.counters == near.counters
+
+
 def test_iterate_refresh_point_and_step_ratio_settings(flying):
     """The session-2 solver stays available (refresh_point = "iterate", max_step_ratio = inf, no Krylov) and agrees
     with the default to the chord tolerance; a sub-step 10x the last one is taken with backward Euler by default
