@@ -79,11 +79,12 @@ not grow), where the 0.3 nm film floor refactorized at every sub-step of every p
 
 Pass points. Where a sub-step is beyond the anchored point's reach (a landing: the anchored point
 extrapolates the start-of-step rate and knows nothing of the deceleration within the step) rule 1
-factorizes at the iterate, and so does a GMRES failure (rule 2). The coupling's passes of one step
-differ by picometres of attitude there, so each such iterate point is kept under its sub-step's
-anchored point (and rule), and a later pass of the same step whose attitude lies within the refresh
-distance of it takes it instead of factorizing again (``refresh_shared``): in a case III landing
-window 41 % fewer factorizations, 15 % less wall time.
+factorizes at the iterate, and so does a GMRES failure (rule 2). Each such iterate point is kept
+under its sub-step's anchored point (and rule), and a later coupling pass of the same step whose
+attitude lies within the refresh distance of it takes it instead of factorizing again
+(``refresh_shared``): the converging passes of a step differ by far less than that. In a case III
+landing window 41 % fewer factorizations, 15 % less wall time (the passes before convergence
+differ by a median 13 refresh distances and find none; docs/airbearing_dynamic.md).
 
 Step ratio. Variable-step BDF2 is zero-stable only for step ratios r < 1 + sqrt(2) (Grigorieff
 1983, Numer. Math. 42, 359); a sub-step longer than ``max_step_ratio`` times the last one (the
@@ -474,10 +475,11 @@ class TransientBearing:
         self._pa_area = (bearing.area * bearing.conditions.ambient_pressure).ravel()
         self._arm_pitch, self._arm_roll = bearing.arm_pitch.ravel(), bearing.arm_roll.ravel()
         # an anchored point per sub-step of a communication step, shared by its coupling passes, plus the
-        # iterate points those passes make
+        # iterate points those passes make and keep for each other
         self._cache_size = settings.cached_factorizations + (2 * settings.max_substeps
                                                              if settings.refresh_point == "anchored" else 0)
-        #: the iterate points rule 1 built far from each anchored point (by its key), for the passes after
+        #: the iterate points refresh rules 1 and 2 built in each sub-step (by its anchored point's key and the
+        #: rule), for the later passes of the same step ("Pass points")
         self._pass_points: OrderedDict[str, list[JacobianPoint]] = OrderedDict()
 
     # ------------------------------------------------------------------ start
