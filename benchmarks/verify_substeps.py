@@ -16,7 +16,7 @@ motion fraction 1/16, up to 64 per step, the clearance floor of the rule 2.5 nm)
   functions of the prescribed attitude alone, so the differences are all the air film's.
 
 Bearing: the FMU's default grid, design, operating point and head-disk models. Example (the
-session-6 measurements of docs/airbearing_dynamic.md):
+measurements in docs/airbearing_dynamic.md, "Sub-stepping"):
 
     python benchmarks/verify_substeps.py results/III/timeseries.csv --window 3.70e-3 3.90e-3 \
         --out benchmarks/verify_substeps_III
