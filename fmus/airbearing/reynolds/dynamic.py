@@ -72,8 +72,8 @@ and changes the input between passes, so a Jacobian built at an iterate is never
 next pass. The anchored point of the sub-step ending tau after s0 is a function of s0, tau and
 alpha only: the pressure of s0 and its attitude extrapolated at its last rate,
 a0 + tau (a0 - a_old) / dt_last. Its factorization is cached under a digest of the point, so all
-passes of a step share it (the cache holds ``cached_factorizations`` plus ``max_substeps``
-entries). Near contact the clearance in rule 1 is floored at ``refresh_clearance`` (5 nm): the
+passes of a step share it (the cache holds ``cached_factorizations`` plus 2 ``max_substeps``
+entries: the anchored points and the pass points below). Near contact the clearance in rule 1 is floored at ``refresh_clearance`` (5 nm): the
 kept Jacobian stays good while the corner moves 1 nm (measured: the chord iterations per step do
 not grow), where the 0.3 nm film floor refactorized at every sub-step of every pass.
 
