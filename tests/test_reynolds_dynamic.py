@@ -392,6 +392,18 @@ def _head_slap_start(tb):
     return state, at(3).as_array()
 
 
+def _head_slap_counting_factorizations(flying, monkeypatch):
+    """A fresh TransientBearing on the fixture's bearing, the head-slap state and next input (_head_slap_start), the
+    step's motion, and a list that gets one entry per FilmBearing.factorize call."""
+    tb0, _ = flying
+    tb = TransientBearing(tb0.bearing, tb0.hdi)
+    state, a_end = _head_slap_start(tb)
+    calls = []
+    real = type(tb.bearing).factorize
+    monkeypatch.setattr(type(tb.bearing), "factorize", lambda self, J: calls.append(1) or real(self, J))
+    return tb, state, a_end, a_end - state.attitude, calls
+
+
 def test_coupling_passes_from_one_state_share_the_factorization_and_repeat_bit_identically(flying, monkeypatch):
     """A coupling master restores the start-of-step state for every pass. Reference: the step is a function of
     (state, input) alone, so (1) a pass repeated after passes with other inputs, and the same pass in a fresh
@@ -402,17 +414,7 @@ def test_coupling_passes_from_one_state_share_the_factorization_and_repeat_bit_i
     preconditioned by them (without Krylov it refactorizes), one 20 % off (beyond 3 refresh distances in its last
     sub-step) refactorizes there."""
     tb0, _ = flying
-    tb = TransientBearing(tb0.bearing, tb0.hdi)
-    state, a_end = _head_slap_start(tb)
-    motion = a_end - state.attitude
-    factorize_calls = []
-    real = type(tb.bearing).factorize
-
-    def counting_factorize(self, J):
-        factorize_calls.append(1)
-        return real(self, J)
-
-    monkeypatch.setattr(type(tb.bearing), "factorize", counting_factorize)
+    tb, state, a_end, motion, factorize_calls = _head_slap_counting_factorizations(flying, monkeypatch)
     first = tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
     assert first.counters["refresh_anchored"] > state.counters.get("refresh_anchored", 0)
     calls_first = len(factorize_calls)
@@ -448,12 +450,7 @@ def test_a_pass_next_to_an_earlier_one_reuses_its_far_from_anchor_factorization(
     chord iteration converges to the same solution from either Jacobian); a repeat from the same state with the
     same input (a rollback) is bit-identical to the pass that reused it."""
     tb0, _ = flying
-    tb = TransientBearing(tb0.bearing, tb0.hdi)
-    state, a_end = _head_slap_start(tb)
-    motion = a_end - state.attitude
-    calls = []
-    real = type(tb.bearing).factorize
-    monkeypatch.setattr(type(tb.bearing), "factorize", lambda self, J: calls.append(1) or real(self, J))
+    tb, state, a_end, motion, calls = _head_slap_counting_factorizations(flying, monkeypatch)
     tb.advance(state, Attitude.from_array(a_end), 0.1e-6)
     far = tb.advance(state, Attitude.from_array(a_end + 0.2 * motion), 0.1e-6)
     assert far.counters.get("refresh_shared", 0) == 0
