@@ -203,4 +203,6 @@ def test_structure_handles_variable_communication_steps(built_fmus):
     mixed = run([2e-6] * 200 + [1e-6] * 400)   # variable steps, then the coarse and medium runs
     coarse, medium = run([2e-6] * 400), run(base)
     assert abs(medium - fine) < abs(coarse - fine) / 3.0
-    assert min(abs(coarse - fine), abs(medium - fine)) <= abs(mixed - fine) <= abs(coarse - fine) * 1.01
+    # the mixed run's error lies between those of its step sizes; it ends on 1 us steps, and its error comes
+    # within rounding (1e-8 of itself) of the all-1-us run's, so the lower bound allows 1e-6 of it
+    assert min(abs(coarse - fine), abs(medium - fine)) * (1 - 1e-6) <= abs(mixed - fine) <= abs(coarse - fine) * 1.01

@@ -19,6 +19,7 @@ from fmus.airbearing.reynolds.dynamic import (FilmBearing, TransientBearing, Tra
                                               static_equilibrium)
 from fmus.airbearing.reynolds.flow_factor import get_flow_factor
 from fmus.airbearing.reynolds.hdi import HdiModel
+from fmus.airbearing.reynolds.spacing import corner_arms
 from fmus.airbearing.reynolds.static import static_targets
 
 GRID = (61, 49)
@@ -232,8 +233,9 @@ def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flyi
     """Against the same motion resolved down to the film floor (substep_clearance = 0, the rule
     before session 4): rolling the lowest corner 4.5 nm into the disk and back over 120 us, the
     default 10 nm floor of the sub-step rule takes at most two sub-steps per 1 us step where the film floor
-    takes four times as many or more, and the loads agree to 1e-4 of their peak (the air part, the only one the sub-steps
-    change, to 2e-3 of its own)."""
+    takes four times as many or more at the contact and nearly twice as many in all (measured: 120 against 239),
+    and the loads agree to 1e-4 of their peak (the air part, the only one the sub-steps change, to 2e-3 of its
+    own)."""
     tb, eq = flying
     a0 = eq.attitude.as_array()
     nodes = tb.bearing.cells.nodes
@@ -243,10 +245,45 @@ def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flyi
     path = [a0 + np.array([0.0, 0.0, droll * (1 - abs(k - 60) / 60)]) for k in range(120)]
     n_floor, resolved = _replay_with_substep_floor(tb, 0.0, eq.attitude, eq.P, path, 1e-6)
     n, loads = _replay_with_substep_floor(tb, tb.settings.substep_clearance, eq.attitude, eq.P, path, 1e-6)
-    assert n.max() <= 2 and n_floor.max() >= 4 * n.max() and n.sum() < 0.5 * n_floor.sum()
+    assert n.max() <= 2 and n_floor.max() >= 4 * n.max() and n.sum() < 0.6 * n_floor.sum()
     peak = np.abs(resolved).max(axis=0)
     assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= 1e-4 * peak[:3])
     assert np.all(np.abs(loads[:, 3:] - resolved[:, 3:]).max(axis=0) <= 2e-3 * peak[3:])
+
+
+def test_a_slider_pitching_about_a_corner_in_contact_takes_sub_steps_by_each_nodes_clearance(flying):
+    """The sub-step rule bounds each node's spacing change by a fraction of that node's clearance. A slider
+    pitching at 100 kHz by +-50 urad with its lowest trailing corner held 2 nm in the disk moves its leading
+    edge by up to 27 nm per 1 us step at 60-150 nm of clearance, its contacting corner barely: at most 5
+    sub-steps per step, and a third or less of what the largest corner motion over the least clearance (the
+    rule until session 10) asks, up to 10 per step (measured: 154 against 480 after the first 10 steps).
+    Against the same motion resolved with 32 sub-steps per step the loads agree to 5e-4 of their peak
+    (pitch moment 5e-3), the air part to 6e-3 of its own (measured: 2.4e-4, 3.2e-3, 4.2e-3; the corner
+    rule 1.7e-4, 2.3e-3, 3.1e-3)."""
+    tb, eq = flying
+    a0 = eq.attitude.as_array()
+    nodes = tb.bearing.cells.nodes
+    lowest = lambda droll: float(nodes.spacing(Attitude.from_array(a0 + np.array([0.0, 0.0, droll]))).min())
+    droll = brentq(lambda r: lowest(r) + 2e-9, 0.0, 1e-3)
+    dt, ramp = 1e-6, 10
+    path = [a0 + np.array([0.0, 50e-6 * math.sin(2 * math.pi * 100e3 * k * dt), droll * min(1.0, k / ramp)])
+            for k in range(1, 81)]
+    n, loads = _replay_with_substep_floor(tb, tb.settings.substep_clearance, eq.attitude, eq.P, path, dt)
+    fine = replace(tb.settings, max_substep=dt / 32, max_substeps=64, motion_fraction=tb.settings.motion_fraction / 4)
+    _, resolved = _replay_with_substep_floor(TransientBearing(tb.bearing, tb.hdi, fine), fine.substep_clearance,
+                                             eq.attitude, eq.P, path, dt)
+    # what the corner rule asks for each step's own motion: the corners' largest spacing change over the least
+    # clearance at the step's end
+    arms = corner_arms(tb.bearing.design)
+    previous = [a0] + path[:-1]
+    corner_rule = [math.ceil(np.abs(arms @ (a1 - a0_)).max()
+                             / (tb.settings.motion_fraction * max(float(nodes.spacing(Attitude.from_array(a1)).min()),
+                                                                  tb.settings.substep_clearance)))
+                   for a0_, a1 in zip(previous[ramp:], path[ramp:])]
+    assert n[ramp:].max() <= 5 and max(corner_rule) >= 10 and 3 * n[ramp:].sum() <= sum(corner_rule)
+    peak = np.abs(resolved).max(axis=0)
+    assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= np.array([5e-4, 5e-3, 5e-4]) * peak[:3])
+    assert np.all(np.abs(loads[:, 3:] - resolved[:, 3:]).max(axis=0) <= 6e-3 * peak[3:])
 
 
 @pytest.mark.parametrize("speed", [0.1, 1.0])

@@ -21,16 +21,25 @@ the TimeTerm of reynolds.AirBearing. The run starts from the steady solution, wh
 
 Sub-stepping: a communication step h is split into n equal sub-steps with
 
-    n = max(ceil(h / max_substep), ceil(m h / (h_prev motion_fraction c))),  1 <= n <= max_substeps,
+    n = max(ceil(h / max_substep), ceil(m h / (h_prev motion_fraction))),  1 <= n <= max_substeps,
+    m = max_i |dh_i| / c_i,
 
-m the largest spacing change over the slider during the previous communication step (of length
-h_prev) and c the minimum clearance at its end, not below ``substep_clearance`` (10 nm). Where
-the clearance is below ten nanometres it is so at a corner, whose film carries little of the load
+the largest relative spacing change over the grid nodes i during the previous communication step
+(of length h_prev): dh_i the node's spacing change, c_i its clearance at the step's end, not below
+``substep_clearance`` (10 nm). Each node's spacing so changes by about ``motion_fraction`` of
+itself per sub-step at most. Until session 10, m was the largest change at the slider's corners
+over the least clearance anywhere: a slider pitching or rolling about a corner in contact (its
+leading edge moving tens of nanometres per microsecond at a hundred nanometres of clearance,
+the corner still) took the 16 sub-steps of the cap where each node needs one or two (a case III
+corner-contact window replayed through the bearing: 186 sub-steps instead of 1495, loads within
+1.3e-3 of their peak against a 4x finer reference; docs/airbearing_dynamic.md). Where the
+clearance is below ten nanometres it is so at a corner, whose film carries little of the load
 against the rest of the air bearing and the asperity contact (and is floored at ``min_film``), so
-resolving its relative change there buys no accuracy: with c floored at the film floor (0.3 nm)
-instead, a corner in contact took the maximum 16 sub-steps at every step, 3x the work for loads
-within 1.4e-5 of their peak (air part within 6e-4), and a landing-like approach at 0.1 m/s in
-20 ns steps 2.5x the sub-steps for loads within 5e-6 of their peak (tests/test_reynolds_dynamic.py).
+resolving its relative change there buys no accuracy: with c_i floored at the film floor (0.3 nm)
+instead, a corner rolled into contact takes up to 4 sub-steps per step instead of 1 (twice the
+work in all) for loads within 1.5e-5 of their peak (air part within 1.1e-3), and a landing-like
+approach at 0.1 m/s in 20 ns steps 2.5x the sub-steps for loads within 5e-6 of their peak
+(tests/test_reynolds_dynamic.py).
 The count depends on the saved state only, never on the step's input, so a coupling iteration
 sees a smooth bearing.
 
@@ -46,10 +55,12 @@ factorization (three extra solves per factorization), and stops when the last co
 the error it leaves (observed contraction rate times the correction), is below
 tol max(1, max P). Refresh rule:
 
-1. before the first iteration, when the attitude has moved since the factorization by more than
-   ``refresh_motion`` times the current minimum clearance at some corner of the slider (not below
-   ``refresh_clearance``), or the time coefficient alpha changed by more than 30 %, the kept
-   factorization becomes that of the sub-step's *anchored point* (below); if the attitude is
+1. before the first iteration, when the spacing at some grid node has changed since the
+   factorization by more than ``refresh_motion`` times that node's clearance (the lesser of the
+   sub-step's start and end, not below ``refresh_clearance``: the *refresh distance*; until
+   session 10 the corners' largest change against the least clearance), or the time coefficient
+   alpha changed by more than 30 %, the kept factorization becomes that of the sub-step's
+   *anchored point* (below); if the attitude is
    more than the same distance from that point too, the iteration starts with Newton-Krylov steps
    (up to KRYLOV_REACH = 3 times that distance; farther, the Jacobian is factorized at the
    start-of-sub-step pressure and the end-of-sub-step attitude);
@@ -432,7 +443,7 @@ class TransientState:
     attitude_older: np.ndarray
     dt_last: float               # the last sub-step (s); 0 before the first step
     dt_before: float             # the sub-step before it (s); 0 if none
-    motion: float                # largest spacing change over the slider in the last communication step (m)
+    motion: float                # largest relative spacing change over the slider in the last communication step (1)
     step_last: float             # length of the last communication step (s)
     min_clearance: float         # at ``time`` (m)
     jacobian: JacobianPoint | None = None
@@ -498,8 +509,7 @@ class TransientBearing:
         s = self.settings
         n = math.ceil(h / s.max_substep * (1 - 1e-12)) if math.isfinite(s.max_substep) else 1
         if state.step_last > 0 and state.motion > 0:
-            c = max(state.min_clearance, self.bearing.min_film, s.substep_clearance)
-            n = max(n, math.ceil(state.motion * h / state.step_last / (s.motion_fraction * c)))
+            n = max(n, math.ceil(state.motion * h / state.step_last / s.motion_fraction))
         return int(min(max(n, 1), s.max_substeps))
 
     def advance(self, state: TransientState, attitude: Attitude, h: float) -> TransientState:
@@ -515,8 +525,7 @@ class TransientBearing:
         s = replace(state, counters=counters)
         for i in range(1, n + 1):
             s = self._substep_or_bisect(s, a0 + (a1 - a0) * (i / n), h / n, 0, (state, h * i / n))
-        motion = self._corner_motion(a1 - a0)
-        return replace(s, time=state.time + h, motion=motion, step_last=h)
+        return replace(s, time=state.time + h, motion=self._relative_motion(a1 - a0, a1), step_last=h)
 
     def _substep_or_bisect(self, s: TransientState, a_end: np.ndarray, dt: float, depth: int,
                            anchor: tuple | None = None) -> TransientState:
@@ -555,7 +564,11 @@ class TransientBearing:
         term = TimeTerm(b.sigma, alpha, history)
         mask = self._mask
         jac = s.jacobian
-        clearance = max(min(s.min_clearance, float(h_node.min())), b.min_film, cfg.refresh_clearance)
+        # rule 1's clearance: each node's, the lesser of the sub-step's start and end, floored (_distance)
+        floor = max(b.min_film, cfg.refresh_clearance)
+        nodes = np.maximum(np.minimum(b.cells.nodes.spacing(Attitude.from_array(s.attitude)).ravel(),
+                                      h_node.ravel()), floor)
+        clearance = (max(min(s.min_clearance, float(h_node.min())), floor), nodes)
         reason = None
         if jac is None or self._moved(jac, a_end, clearance):
             reason = "refresh_motion"
@@ -566,7 +579,7 @@ class TransientBearing:
         point = None                     # the sub-step's anchored point, when a refresh needs it
         if reason is not None:   # refresh rule 1
             point = self._anchor(anchor, alpha) if anchor is not None else None
-            off = self._corner_motion(a_end - point.attitude) / (cfg.refresh_motion * clearance) if point else math.inf
+            off = self._distance(a_end - point.attitude, clearance) if point else math.inf
             if off <= 1 or (krylov and off <= KRYLOV_REACH):
                 newton = off > 1   # the anchored LU then preconditions Newton-Krylov steps
                 jac = point
@@ -665,13 +678,33 @@ class TransientBearing:
                        dt_last=dt, dt_before=s.dt_last,
                        min_clearance=float(h_node.min()), jacobian=jac, counters=counters)
 
+    def _relative_motion(self, da: np.ndarray, a: np.ndarray) -> float:
+        """The sub-step rule's measure of an attitude change da that ends at the attitude a (1): the largest
+        relative spacing change max_i |dh_i| / c_i over the grid nodes, dh_i = da . (1, L - x_i, y_i - W/2) and
+        c_i the node's clearance at a, not below ``substep_clearance`` (nor the film floor)."""
+        b = self.bearing
+        dh = da[0] + da[1] * self._arm_pitch + da[2] * self._arm_roll
+        c = np.maximum(b.cells.nodes.spacing(Attitude.from_array(a)).ravel(),
+                       max(b.min_film, self.settings.substep_clearance))
+        return float(np.max(np.abs(dh) / c))
+
     def _corner_motion(self, da: np.ndarray) -> float:
         """Largest spacing change (m) at the slider's corners for an attitude change da."""
         return float(np.max(np.abs((self._corner_arms * da).sum(axis=1))))
 
-    def _moved(self, jac: JacobianPoint, a_end: np.ndarray, clearance: float) -> bool:
-        shift = self._corner_motion(a_end - jac.attitude)
-        return shift > self.settings.refresh_motion * clearance
+    def _distance(self, da: np.ndarray, clearance: tuple) -> float:
+        """The attitude change da in refresh distances: max_i |dh_i| / (refresh_motion c_i) over the grid nodes,
+        ``clearance`` = (min c_i, c_i). The corners' largest change over the least clearance bounds it and is
+        returned when it is within one distance (callers compare with 1 and KRYLOV_REACH only)."""
+        least, nodes = clearance
+        bound = self._corner_motion(da) / (self.settings.refresh_motion * least)
+        if bound <= 1.0:
+            return bound
+        dh = da[0] + da[1] * self._arm_pitch + da[2] * self._arm_roll
+        return float(np.max(np.abs(dh) / nodes)) / self.settings.refresh_motion
+
+    def _moved(self, jac: JacobianPoint, a_end: np.ndarray, clearance: tuple) -> bool:
+        return self._distance(a_end - jac.attitude, clearance) > 1.0
 
     # ------------------------------------------------------------------ factorizations
     def _anchor(self, anchor: tuple, alpha: float) -> JacobianPoint | None:
