@@ -90,12 +90,13 @@ not grow), where the 0.3 nm film floor refactorized at every sub-step of every p
 
 Pass points. Where a sub-step is beyond the anchored point's reach (a landing: the anchored point
 extrapolates the start-of-step rate and knows nothing of the deceleration within the step) rule 1
-factorizes at the iterate, and so does a GMRES failure (rule 2). Each such iterate point is kept
-under its sub-step's anchored point (and rule), and a later coupling pass of the same step whose
-attitude lies within the refresh distance of it takes it instead of factorizing again
-(``refresh_shared``): the converging passes of a step differ by far less than that. In a case III
-landing window 41 % fewer factorizations, 15 % less wall time (the passes before convergence
-differ by a median 13 refresh distances and find none; docs/airbearing_dynamic.md).
+factorizes at the iterate. Each such iterate point is kept under its sub-step's anchored point,
+and a later coupling pass of the same step whose attitude lies within the refresh distance of it
+takes it instead of factorizing again (``refresh_shared``): the converging passes of a step differ
+by far less than that. In a case III landing window 41 % fewer factorizations, 15 % less wall time
+(the passes before convergence differ by a median 13 refresh distances and find none;
+docs/airbearing_dynamic.md). A GMRES failure (rule 2) factorizes at its iterate without keeping
+it: such points served 3 of about 1066 failures in that window (kept until session 10).
 
 Step ratio. Variable-step BDF2 is zero-stable only for step ratios r < 1 + sqrt(2) (Grigorieff
 1983, Numer. Math. 42, 359); a sub-step longer than ``max_step_ratio`` times the last one (the
@@ -489,8 +490,8 @@ class TransientBearing:
         # iterate points those passes make and keep for each other
         self._cache_size = settings.cached_factorizations + (2 * settings.max_substeps
                                                              if settings.refresh_point == "anchored" else 0)
-        #: the iterate points refresh rules 1 and 2 built in each sub-step (by its anchored point's key and the
-        #: rule), for the later passes of the same step ("Pass points")
+        #: the iterate points refresh rule 1 built in each sub-step (by its anchored point's key), for the later
+        #: passes of the same step ("Pass points")
         self._pass_points: OrderedDict[str, list[JacobianPoint]] = OrderedDict()
 
     # ------------------------------------------------------------------ start
@@ -576,8 +577,7 @@ class TransientBearing:
             reason = "refresh_alpha"
         krylov = cfg.krylov_iterations > 0
         newton = False                   # the next correction is a Newton step at the iterate
-        point = None                     # the sub-step's anchored point, when a refresh needs it
-        if reason is not None:   # refresh rule 1
+        if reason is not None:   # refresh rule 1, from the sub-step's anchored point
             point = self._anchor(anchor, alpha) if anchor is not None else None
             off = self._distance(a_end - point.attitude, clearance) if point else math.inf
             if off <= 1 or (krylov and off <= KRYLOV_REACH):
@@ -586,7 +586,7 @@ class TransientBearing:
                 counters["factorizations"] += 1
                 counters["refresh_anchored"] = counters.get("refresh_anchored", 0) + 1
             else:
-                jac = self._pass_point(point, 1, s.P, att, alpha, clearance, counters, reason)
+                jac = self._pass_point(point, s.P, att, alpha, clearance, counters, reason)
         lu, S = self._factors(jac)
         # predictor: extrapolation through the last three sub-steps plus the sensitivity response to the
         # part of the attitude increment that the same extrapolation of the attitude did not foresee
@@ -611,10 +611,7 @@ class TransientBearing:
                 counters["krylov_iterations"] = counters.get("krylov_iterations", 0) + its
                 counters["newton_krylov_steps"] = counters.get("newton_krylov_steps", 0) + 1
                 if dP is None:   # the kept LU is too far from P to precondition: a Newton step with a fresh one,
-                    if point is None and anchor is not None:
-                        point = self._anchor(anchor, alpha)
-                    jac = self._pass_point(point, 2, P, att, alpha, clearance, counters,   # no more Krylov here
-                                           "refresh_iteration")
+                    jac = self._refactor(P, att, alpha, counters, "refresh_iteration")   # no more Krylov here
                     lu, S = self._factors(jac)
                     newton = krylov = False
                     counters["krylov_failures"] = counters.get("krylov_failures", 0) + 1
@@ -726,18 +723,17 @@ class TransientBearing:
         digest.update(np.float64(alpha).tobytes())
         return JacobianPoint(f"anchor:{digest.hexdigest()}", P, a, alpha)
 
-    def _pass_point(self, anchor: JacobianPoint | None, rule: int, P: np.ndarray, att: Attitude, alpha: float,
-                    clearance: float, counters: dict, reason: str) -> JacobianPoint:
-        """A Jacobian refresh at the iterate (P, att) by refresh ``rule`` 1 (too far from the anchored point
-        ``anchor``) or 2 (GMRES failed): the point that an earlier coupling pass of the same communication step
-        built by the same rule in the same sub-step (same anchor), when ``att`` is within the refresh distance
-        of it; else a new one at the iterate, kept for the passes after this one."""
+    def _pass_point(self, anchor: JacobianPoint | None, P: np.ndarray, att: Attitude, alpha: float,
+                    clearance: tuple, counters: dict, reason: str) -> JacobianPoint:
+        """A Jacobian refresh at the iterate (P, att) by refresh rule 1, too far from the anchored point ``anchor``:
+        the point that an earlier coupling pass of the same communication step built in the same sub-step (same
+        anchor), when ``att`` is within the refresh distance of it; else a new one at the iterate, kept for the
+        passes after this one."""
         if anchor is None:
             return self._refactor(P, att, alpha, counters, reason)
-        key = f"{anchor.key}|{rule}"
         a = att.as_array()
-        built = self._pass_points.setdefault(key, [])
-        self._pass_points.move_to_end(key)
+        built = self._pass_points.setdefault(anchor.key, [])
+        self._pass_points.move_to_end(anchor.key)
         for jac in built:
             if not self._moved(jac, a, clearance):
                 counters["factorizations"] += 1
@@ -745,7 +741,7 @@ class TransientBearing:
                 return jac
         jac = self._refactor(P, att, alpha, counters, reason)
         built.append(jac)
-        while len(self._pass_points) > 2 * self.settings.max_substeps:
+        while len(self._pass_points) > self.settings.max_substeps:
             self._pass_points.popitem(last=False)
         return jac
 
