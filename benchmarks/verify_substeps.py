@@ -46,6 +46,7 @@ VARIANTS = {
     "reference": {"max_substep": 0.25e-6, "motion_fraction": 0.0625, "max_substeps": 64, "substep_clearance": 2.5e-9},
     "default": {},
     "substep_clearance=5nm": {"substep_clearance": 5e-9},
+    "motion_fraction=0.125": {"motion_fraction": 0.125},
     "max_substeps=8": {"max_substeps": 8},
     "max_substeps=4": {"max_substeps": 4},
     "max_substeps=1": {"max_substeps": 1},

@@ -93,17 +93,18 @@ _PARAMETERS = film_parameter_vars(FMU_GRID) + (
         _TS.tolerance),
     Var("solver.max_substep", "parameter", "s", "Longest internal time step", _TS.max_substep),
     Var("solver.motion_fraction", "parameter", "1",
-        "Spacing change per sub-step, as a fraction of the minimum clearance",
+        "Spacing change per sub-step at any grid node, as a fraction of that node's clearance",
         _TS.motion_fraction),
     Var("solver.max_substeps", "parameter", None, "Most sub-steps per communication step", _TS.max_substeps, "Integer"),
     Var("solver.refresh_point", "parameter", None,
         "Where a moved attitude or a new sub-step length refactorizes: anchored (at a point of the step's start "
         "state, shared by the coupling passes of a step) or iterate", _TS.refresh_point, "String"),
     Var("solver.substep_clearance", "parameter", "m",
-        "Least clearance of the sub-step rule (spacing change per sub-step <= motion_fraction times the clearance)",
+        "Least clearance of the sub-step rule (each node's spacing change per sub-step <= motion_fraction times its "
+        "clearance)",
         _TS.substep_clearance),
     Var("solver.refresh_clearance", "parameter", "m",
-        "Least clearance of the refactorization test (attitude moved by 0.2 times the clearance)",
+        "Least clearance of the refactorization test (a node's spacing changed by 0.2 times its clearance)",
         _TS.refresh_clearance),
     Var("solver.max_step_ratio", "parameter", "1",
         "Largest sub-step ratio taken with BDF2 (backward Euler above; variable-step BDF2 is zero-stable below "
