@@ -680,10 +680,13 @@ class TransientBearing:
         relative spacing change max_i |dh_i| / c_i over the grid nodes, dh_i = da . (1, L - x_i, y_i - W/2) and
         c_i the node's clearance at a, not below ``substep_clearance`` (nor the film floor)."""
         b = self.bearing
-        dh = da[0] + da[1] * self._arm_pitch + da[2] * self._arm_roll
         c = np.maximum(b.cells.nodes.spacing(Attitude.from_array(a)).ravel(),
                        max(b.min_film, self.settings.substep_clearance))
-        return float(np.max(np.abs(dh) / c))
+        return float(np.max(self._node_motion(da) / c))
+
+    def _node_motion(self, da: np.ndarray) -> np.ndarray:
+        """|dh_i| (m) at the grid nodes for an attitude change da: |da . (1, L - x_i, y_i - W/2)|."""
+        return np.abs(da[0] + da[1] * self._arm_pitch + da[2] * self._arm_roll)
 
     def _corner_motion(self, da: np.ndarray) -> float:
         """Largest spacing change (m) at the slider's corners for an attitude change da."""
@@ -697,8 +700,7 @@ class TransientBearing:
         bound = self._corner_motion(da) / (self.settings.refresh_motion * least)
         if bound <= 1.0:
             return bound
-        dh = da[0] + da[1] * self._arm_pitch + da[2] * self._arm_roll
-        return float(np.max(np.abs(dh) / nodes)) / self.settings.refresh_motion
+        return float(np.max(self._node_motion(da) / nodes)) / self.settings.refresh_motion
 
     def _moved(self, jac: JacobianPoint, a_end: np.ndarray, clearance: tuple) -> bool:
         return self._distance(a_end - jac.attitude, clearance) > 1.0
