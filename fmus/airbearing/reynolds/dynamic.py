@@ -569,7 +569,7 @@ class TransientBearing:
         floor = max(b.min_film, cfg.refresh_clearance)
         nodes = np.maximum(np.minimum(b.cells.nodes.spacing(Attitude.from_array(s.attitude)).ravel(),
                                       h_node.ravel()), floor)
-        clearance = (max(min(s.min_clearance, float(h_node.min())), floor), nodes)
+        clearance = (float(nodes.min()), nodes)
         reason = None
         if jac is None or self._moved(jac, a_end, clearance):
             reason = "refresh_motion"
