@@ -95,7 +95,7 @@ class CouplingSettings:
     predictor: str = "linear"         # linear | constant extrapolation of x from past steps
     max_halvings: int = 8             # a step that does not converge is retried as two half steps, this deep
     stall_window: int = 8             # halve early when the best residual has not improved over this many passes
-    lost_passes: int = 4              # halve at once when this many first passes all leave a residual above LOST
+    lost_passes: int = 2              # halve at once when this many first passes all leave a residual above LOST
     chord_above: float = 1e-2         # first residual above which a step iterates by the model chord (inf: never)
     chord_rate: float = 0.5           # a chord contracting the misfit slower than this twice in a row gives up
     chord_rest: int = 20              # accepted (sub-)steps the chord sits out after it gave up on one

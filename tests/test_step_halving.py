@@ -1,0 +1,99 @@
+"""The master's halving triggers (orchestrator/coupling.py, docs/coupling.md "Step halving"), on a scripted pair.
+
+Two stand-in FMUs with the calls CoupledSystem makes: a structure whose outputs do not matter here, and a
+bearing whose load over a step longer than ``longest`` swings between +-1000 N from pass to pass (a slider
+that the step's trial loads throw microns into the disk and back: every pass leaves a relative residual
+near 1), and is a constant load over shorter steps (the half steps converge at once). Reference: the
+count of passes, by the rule's definition, and the steps the run takes.
+"""
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from fmus.contract import ATTITUDE_NAMES, LOAD_NAMES
+from orchestrator.coupling import RAMP_GAPS, UNKNOWNS, CouplingSettings, CoupledSystem
+from orchestrator.ramp import RampContact
+
+PRELOAD = 24.5e-3
+
+
+class _ScriptedFmu:
+    """The Fmu calls CoupledSystem makes, over a dict of named reals (states are copies of it)."""
+
+    def __init__(self, names, longest=None):
+        self.values = {name: 0.0 for name in names}
+        self.names = list(names)
+        self.variables = set(names)
+        self.longest, self.calls = longest, 0
+
+    def refs(self, names):
+        return [self.names.index(name) for name in names]
+
+    def set_reals(self, refs, values):
+        for ref, value in zip(refs, values):
+            self.values[self.names[ref]] = float(value)
+
+    def get_reals(self, refs, names=None):
+        return np.array([self.values[self.names[ref]] for ref in refs])
+
+    def set(self, values):
+        self.values.update({k: float(v) for k, v in values.items() if k in self.values})
+
+    def get(self, name):
+        return self.values[name]
+
+    def setup(self, t0, t_end):
+        pass
+
+    enter_initialization = exit_initialization = lambda self: None
+
+    def get_state(self):
+        return dict(self.values)
+
+    def set_state(self, state):   # the pass count survives: the swing goes on from pass to pass
+        self.values = dict(state)
+
+    def free_state(self, state):
+        pass
+
+    def do_step(self, t, h):
+        if self.longest is None:
+            return
+        self.calls += 1
+        load = PRELOAD if h <= self.longest else 1000.0 * (-1.0) ** self.calls
+        self.values.update({LOAD_NAMES[0]: load, LOAD_NAMES[1]: 0.0, LOAD_NAMES[2]: 0.0})
+
+
+def _system(lost_passes: int, longest: float) -> CoupledSystem:
+    structure = _ScriptedFmu(list(UNKNOWNS) + list(ATTITUDE_NAMES) + list(RAMP_GAPS))
+    structure.values.update({gap: 1e-4 for gap in RAMP_GAPS})
+    statics = ["static.flying_height", "static.pitch", "static.roll"]
+    bearing = _ScriptedFmu(list(ATTITUDE_NAMES) + list(LOAD_NAMES) + ["bearing.contact_force"] + statics, longest)
+    bearing.values.update({"static.flying_height": 10e-9, LOAD_NAMES[0]: PRELOAD})
+    system = CoupledSystem(structure, bearing, RampContact(False, 1e5, 180e-6),
+                           CouplingSettings(lost_passes=lost_passes, step_memory=False))
+    system.start(0.0, 1e-5, {"static.preload": PRELOAD, "static.pitch_moment": 0.0, "static.roll_moment": 0.0},
+                 {}, {})
+    return system
+
+
+@pytest.mark.parametrize("lost_passes", [2, 4])
+def test_a_step_whose_first_passes_are_all_lost_is_halved_after_lost_passes_passes(lost_passes):
+    """A 1 us step over which every pass is lost (bearing load +-1000 N against a 24.5 mN preload), its halves
+    converging: the step is given up after exactly ``lost_passes`` passes, then each half takes the passes a
+    converging step takes (the same as the whole step takes when it is short enough to converge)."""
+    short = _system(lost_passes, longest=1e-6)
+    converged = short.step(0.0, 1e-6)
+    assert converged.substeps == 1
+    system = _system(lost_passes, longest=0.6e-6)
+    report = system.step(0.0, 1e-6)
+    assert report.substeps == 2 and system.halved_steps == 1
+    assert system.passes == lost_passes + 2 * converged.iterations
+    assert report.iterations == 2 * converged.iterations     # the report counts the accepted sub-steps' passes
+
+
+def test_lost_passes_is_validated():
+    """At least two passes: one pass says nothing about where the iteration is going."""
+    with pytest.raises(ValueError, match="lost_passes"):
+        CouplingSettings(lost_passes=1)
