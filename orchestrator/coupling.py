@@ -53,7 +53,7 @@ the step before says little about the next.
 
 **Step memory.** A step that does not converge is redone as two half steps, recursively (down to
 h/256). The steps of a landing need such halvings one after the other, and each would first fail
-again at h, h/2, ... (four lost passes per level) and pay for bearing passes over the long steps.
+again at h, h/2, ... (two lost passes per level) and pay for bearing passes over the long steps.
 So a communication step starts split into 2^d equal sub-steps, d one less than the most halvings
 an accepted sub-step of the step before needed: the sub-steps grow back by 2 per step after an
 impact. Failed attempts leave no trace in the master, so where the steps need the same halvings

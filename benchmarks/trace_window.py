@@ -1,0 +1,177 @@
+"""Where a window of a coupled run spends its time: every accepted master sub-step, with the passes of its
+given-up attempts.
+
+    python benchmarks/trace_window.py RESULTS/II --t-end 2.96e-3 --out DIR [--coupling lost_passes=4]
+        [--bearing solver.refresh_clearance=2e-8] [--dynamic-py FILE] [--min-depth D --from T]
+
+RESULTS/II is a case folder with a checkpoint (``hddshock run --checkpoint-every N``). The checkpoint is
+copied to DIR (its FMUs with it; ``--dynamic-py`` replaces the bearing FMU's
+airbearing/reynolds/dynamic.py, to set two solver versions side by side on one machine), its settings
+changed as asked, and the run resumed to ``--t-end``. ``--min-depth D --from T`` splits every
+communication step from T on into at least 2^D sub-steps (a reference with finer master steps).
+
+Writes DIR/trace.csv, one row per accepted (sub-)step: its start t and length h (s), the wall time since
+the previous accepted one (s, the attempts given up before it included), all passes made for it, the
+passes of the accepted attempt, and whether it ended in head-disk contact; and DIR/trace.json: totals,
+the wall time in sub-steps that needed a halving, per sub-step length, and the contact impulse of the
+window. Run two variants at a time on the two cores and compare them with each other only.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import hashlib
+import json
+import shutil
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+
+from orchestrator import coupling
+from orchestrator.checkpoint import resume_run
+from orchestrator.results import read_csv
+
+
+def _value(text: str):
+    try:
+        return json.loads(text)
+    except json.JSONDecodeError:
+        return text
+
+
+def _pairs(items: list[str], flag: str) -> dict:
+    out = {}
+    for item in items:
+        if "=" not in item:
+            raise SystemExit(f"{flag} {item!r}: write NAME=VALUE")
+        name, value = item.split("=", 1)
+        out[name] = _value(value)
+    return out
+
+
+def _replace_in_zip(fmu: Path, suffix: str, data: bytes) -> None:
+    tmp = fmu.with_suffix(".tmp")
+    replaced = 0
+    with zipfile.ZipFile(fmu) as zin, zipfile.ZipFile(tmp, "w", zipfile.ZIP_DEFLATED) as zout:
+        for item in zin.infolist():
+            body = zin.read(item.filename)
+            if item.filename.endswith(suffix):
+                body, replaced = data, replaced + 1
+            zout.writestr(item, body)
+    if replaced != 1:
+        tmp.unlink()
+        raise SystemExit(f"--dynamic-py: {fmu} holds {replaced} files ending in {suffix}, not one")
+    tmp.replace(fmu)
+
+
+def prepare(case_dir: Path, out: Path, t_end: float, coupling_settings: dict, bearing: dict,
+            dynamic_py: Path | None) -> Path:
+    """Copy the checkpoint of ``case_dir`` into ``out``/<case> with the changes asked for; returns that folder."""
+    source = case_dir / "checkpoint"
+    if not (source / "run.json").is_file():
+        raise SystemExit(f"{case_dir}: no checkpoint (run it with --checkpoint-every N)")
+    run = json.loads((source / "run.json").read_text())
+    target = out / run["case"]["name"]
+    shutil.rmtree(target, ignore_errors=True)
+    shutil.copytree(source, target / "checkpoint")
+    ck = target / "checkpoint"
+    fmus = {role: ck / "fmus" / f"{role}.fmu" for role in ("structure", "bearing")}
+    if dynamic_py is not None:
+        _replace_in_zip(fmus["bearing"], "airbearing/reynolds/dynamic.py", dynamic_py.read_bytes())
+    run["fmus"] = {role: str(path.resolve()) for role, path in fmus.items()}
+    run["sha256"] = {role: hashlib.sha256(path.read_bytes()).hexdigest() for role, path in fmus.items()}
+    run["settings"]["t_end"] = t_end
+    run["settings"]["coupling"].update(coupling_settings)
+    run["bearing_parameters"].update(bearing)
+    (ck / "run.json").write_text(json.dumps(run))
+    return target
+
+
+def trace(folder: Path, rows: list, min_depth: int = 0, t_from: float = np.inf) -> tuple[dict, int]:
+    """Resume ``folder`` with every accepted (sub-)step recorded into ``rows``; returns the run's summary and
+    the master's pass count at the start of the window."""
+    converge, step = coupling.CoupledSystem._converge, coupling.CoupledSystem.step
+    clock, start = [time.perf_counter()], []
+
+    def traced_converge(system, t, h, s_state, b_state, can_halve):
+        report = converge(system, t, h, s_state, b_state, can_halve)
+        now = time.perf_counter()
+        rows.append([t, h, now - clock[0], system.passes, report.iterations, int(system.contact)])
+        clock[0] = now
+        return report
+
+    def forced_step(system, t, h):
+        if not start:
+            start.append(system.passes)
+            clock[0] = time.perf_counter()
+        if t >= t_from:
+            system.start_depth = max(system.start_depth, min_depth)
+        return step(system, t, h)
+
+    coupling.CoupledSystem._converge = traced_converge
+    coupling.CoupledSystem.step = forced_step
+    try:
+        return resume_run(folder, progress=True, checkpoint_every=0), (start or [0])[0]
+    finally:
+        coupling.CoupledSystem._converge, coupling.CoupledSystem.step = converge, step
+
+
+def report(rows: list, start_passes: int, series: dict, t0: float) -> tuple[np.ndarray, dict]:
+    """The trace.csv table and the trace.json totals of a window that started at t0 with ``start_passes``."""
+    t, h, wall, passes_total, accepted, contact = (np.array(c, float) for c in zip(*rows))
+    passes = np.diff(np.r_[start_passes, passes_total])
+    lost = passes - accepted
+    given_up = lost > 0
+    impulse = series["coupling.contact_impulse"]
+    k0 = int(np.argmin(np.abs(series["time"] - t0)))
+    per_h = {f"{value:.4g}": {"substeps": int(np.sum(h == value)), "wall_s": float(wall[h == value].sum()),
+                              "passes": int(passes[h == value].sum())} for value in np.unique(h)[::-1]}
+    table = np.column_stack([t, h, wall, passes, accepted, contact])
+    return table, {
+        "window_s": [float(t[0]), float(t[-1] + h[-1])],
+        "wall_s": float(wall.sum()),
+        "substeps": int(t.size),
+        "passes": int(passes.sum()),
+        "lost_passes": int(lost.sum()),
+        "substeps_with_lost_attempts": int(given_up.sum()),
+        "wall_in_substeps_with_lost_attempts_s": float(wall[given_up].sum()),
+        "contact_impulse_Ns": float(impulse[-1] - impulse[k0]),
+        "min_clearance_m": float(np.min(series["bearing.min_clearance"][k0:])),
+        "per_substep_length_s": per_h,
+    }
+
+
+def main() -> None:
+    p = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    p.add_argument("case_dir", type=Path)
+    p.add_argument("--t-end", type=float, required=True)
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--coupling", nargs="*", default=[], metavar="NAME=VALUE", help="CouplingSettings fields")
+    p.add_argument("--bearing", nargs="*", default=[], metavar="NAME=VALUE", help="bearing FMU parameters")
+    p.add_argument("--dynamic-py", type=Path, default=None)
+    p.add_argument("--min-depth", type=int, default=0)
+    p.add_argument("--from", dest="t_from", type=float, default=0.0)
+    args = p.parse_args()
+    changes = {"coupling": _pairs(args.coupling, "--coupling"), "bearing": _pairs(args.bearing, "--bearing")}
+    folder = prepare(args.case_dir, args.out, args.t_end, changes["coupling"], changes["bearing"], args.dynamic_py)
+    start = json.loads((folder / "checkpoint" / "run.json").read_text())
+    t0 = start["step"] * start["settings"]["dt"]
+    rows: list = []
+    summary, start_passes = trace(folder, rows, args.min_depth, args.t_from if args.min_depth else np.inf)
+    series = read_csv(folder / "timeseries.csv")
+    table, result = report(rows, start_passes, series, t0)
+    result.update({"case": folder.name, **changes,
+                   "dynamic_py": str(args.dynamic_py) if args.dynamic_py else None,
+                   "min_depth": args.min_depth, "from_s": args.t_from, "status": summary["status"]})
+    with open(args.out / "trace.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["t [s]", "h [s]", "wall [s]", "passes [1]", "accepted passes [1]", "contact [1]"])
+        writer.writerows(table.tolist())
+    (args.out / "trace.json").write_text(json.dumps(result, indent=1))
+    print(json.dumps({k: v for k, v in result.items() if k != "per_substep_length_s"}, indent=1))
+
+
+if __name__ == "__main__":
+    main()
