@@ -15,44 +15,12 @@ from fmus.contract import ATTITUDE_NAMES, LOAD_NAMES
 from fmus.structure.newmark import NewmarkIntegrator, NewmarkState
 from orchestrator.coupling import IMPACT_INPUT, RAMP_GAPS, UNKNOWNS, CoupledSystem, CouplingSettings
 from orchestrator.ramp import RampContact
+from standins import StandIn
 
 MASS, STIFFNESS, SPEED = 1e-7, 1e15, 5.0   # kg, N/m^1.5, m/s
 
 
-class _Stand:
-    """What the master calls on an FMU: refs by name, reals, step, state."""
-
-    def __init__(self, names):
-        self.variables = dict.fromkeys(names)
-        self.values = dict.fromkeys(names, 0.0)
-        self._names = list(names)
-
-    def refs(self, names):
-        return [self._names.index(n) for n in names]
-
-    def set_reals(self, refs, values):
-        for r, v in zip(refs, values):
-            self.values[self._names[r]] = float(v)
-
-    def get_reals(self, refs, names=None):
-        return np.array([self.values[self._names[r]] for r in refs])
-
-    def set(self, values):
-        self.values.update(values)
-
-    def get(self, name):
-        return self.values[name]
-
-    def setup(self, *args):
-        pass
-
-    enter_initialization = exit_initialization = setup
-
-    def free_state(self, state):
-        pass
-
-
-class Slider(_Stand):
+class Slider(StandIn):
     """x'' m = F (bearing.force); outputs the flying height x and its rate."""
 
     def __init__(self, height: float, impact_input: bool):
@@ -79,7 +47,7 @@ class Slider(_Stand):
         self._write()
 
 
-class AsperityContact(_Stand):
+class AsperityContact(StandIn):
     """F = k (-h)^1.5 for h < 0, all of it contact; no air, no memory."""
 
     def __init__(self):

@@ -1,6 +1,6 @@
-"""The master's halving triggers (orchestrator/coupling.py, docs/coupling.md "Step halving"), on a scripted pair.
+"""The master's lost-pass halving rule (orchestrator/coupling.py, docs/coupling.md "Step halving"), on a scripted pair.
 
-Two stand-in FMUs with the calls CoupledSystem makes: a structure whose outputs do not matter here, and a
+Two stand-in FMUs (tests/standins.py): a structure whose outputs do not matter here, and a
 bearing whose load over a step longer than ``longest`` swings between +-1000 N from pass to pass (a slider
 that the step's trial loads throw microns into the disk and back: every pass leaves a relative residual
 near 1), and is a constant load over shorter steps (the half steps converge at once). Reference: the
@@ -8,68 +8,48 @@ count of passes, by the rule's definition, and the steps the run takes.
 """
 from __future__ import annotations
 
-import numpy as np
 import pytest
 
 from fmus.contract import ATTITUDE_NAMES, LOAD_NAMES
 from orchestrator.coupling import RAMP_GAPS, UNKNOWNS, CouplingSettings, CoupledSystem
 from orchestrator.ramp import RampContact
+from standins import StandIn
 
 PRELOAD = 24.5e-3
 
 
-class _ScriptedFmu:
-    """The Fmu calls CoupledSystem makes, over a dict of named reals (states are copies of it)."""
+class _Structure(StandIn):
+    """Outputs that do not matter here: the master's passes only need them to exist."""
 
-    def __init__(self, names, longest=None):
-        self.values = {name: 0.0 for name in names}
-        self.names = list(names)
-        self.variables = set(names)
-        self.longest, self.calls = longest, 0
-
-    def refs(self, names):
-        return [self.names.index(name) for name in names]
-
-    def set_reals(self, refs, values):
-        for ref, value in zip(refs, values):
-            self.values[self.names[ref]] = float(value)
-
-    def get_reals(self, refs, names=None):
-        return np.array([self.values[self.names[ref]] for ref in refs])
-
-    def set(self, values):
-        self.values.update({k: float(v) for k, v in values.items() if k in self.values})
-
-    def get(self, name):
-        return self.values[name]
-
-    def setup(self, t0, t_end):
+    def do_step(self, t, h):
         pass
-
-    enter_initialization = exit_initialization = lambda self: None
 
     def get_state(self):
         return dict(self.values)
 
-    def set_state(self, state):   # the pass count survives: the swing goes on from pass to pass
+    def set_state(self, state):
         self.values = dict(state)
 
-    def free_state(self, state):
-        pass
+
+class _SwingingBearing(_Structure):
+    """Over a step longer than ``longest`` its load swings between +-1000 N from pass to pass (its pass count
+    survives a state restore); over shorter steps it is the preload."""
+
+    def __init__(self, names, longest):
+        super().__init__(names)
+        self.longest, self.calls = longest, 0
 
     def do_step(self, t, h):
-        if self.longest is None:
-            return
         self.calls += 1
         load = PRELOAD if h <= self.longest else 1000.0 * (-1.0) ** self.calls
         self.values.update({LOAD_NAMES[0]: load, LOAD_NAMES[1]: 0.0, LOAD_NAMES[2]: 0.0})
 
 
 def _system(lost_passes: int, longest: float) -> CoupledSystem:
-    structure = _ScriptedFmu(list(UNKNOWNS) + list(ATTITUDE_NAMES) + list(RAMP_GAPS))
+    structure = _Structure(list(UNKNOWNS) + list(ATTITUDE_NAMES) + list(RAMP_GAPS))
     structure.values.update({gap: 1e-4 for gap in RAMP_GAPS})
     statics = ["static.flying_height", "static.pitch", "static.roll"]
-    bearing = _ScriptedFmu(list(ATTITUDE_NAMES) + list(LOAD_NAMES) + ["bearing.contact_force"] + statics, longest)
+    bearing = _SwingingBearing(list(ATTITUDE_NAMES) + list(LOAD_NAMES) + ["bearing.contact_force"] + statics, longest)
     bearing.values.update({"static.flying_height": 10e-9, LOAD_NAMES[0]: PRELOAD})
     system = CoupledSystem(structure, bearing, RampContact(False, 1e5, 180e-6),
                            CouplingSettings(lost_passes=lost_passes, step_memory=False))
