@@ -7,7 +7,7 @@ which the model chord must reproduce while taking fewer passes than IQN-ILS alon
 that made the chord necessary: a slider pressed onto the disk by its preload and held there by a
 stiff repulsion (the case II slider trapped at 1.2 nm), where one microsecond step has a fixed-point
 gain of ~200 and IQN-ILS starts every step with a blind relaxation. Stand-in FMUs
-(tests/test_impact_steps.py's calls): a rigid 0.6 mg slider under a sinusoidal base excitation,
+(tests/standins.py, tests/test_impact_steps.py): a rigid 0.6 mg slider under a sinusoidal base excitation,
 and a bearing whose force F = P exp(-(h - h0)/lambda) is all contact, reporting its stiffness
 K = F/lambda as ``bearing.K_11`` like the Reynolds bearing.
 """
@@ -24,7 +24,8 @@ from fmus.contract import ATTITUDE_NAMES, LOAD_NAMES
 from orchestrator.acceleration import IQNILS, ModelChord
 from orchestrator.coupling import STIFFNESS_NAMES, CoupledSystem, CouplingSettings
 from orchestrator.ramp import RampContact
-from test_impact_steps import Slider, _Stand
+from standins import StandIn
+from test_impact_steps import Slider
 
 PRELOAD, HEIGHT, DECAY = 24.5e-3, 1.2e-9, 0.1e-9      # N, m, m
 MASS = 0.6e-6                                          # kg
@@ -56,7 +57,7 @@ class PressedSlider(Slider):
         self._write()
 
 
-class StiffRepulsion(_Stand):
+class StiffRepulsion(StandIn):
     """A contact force F = P exp(-(h - h0)/lambda), K_11 = -dF/dh, the other stiffness entries 0."""
 
     def __init__(self):
