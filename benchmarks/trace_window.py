@@ -10,6 +10,11 @@ airbearing/reynolds/dynamic.py, to set two solver versions side by side on one m
 changed as asked, and the run resumed to ``--t-end``. ``--min-depth D --from T`` splits every
 communication step from T on into at least 2^D sub-steps (a reference with finer master steps).
 
+``--bearing`` sets parameters before the checkpoint's states are restored, and an FMU state holds every
+variable value (fmus/fmi/slave.py). A parameter the bearing turns into its solver settings at
+initialization (``solver.*``) takes the new value; one it reads from its values at every step
+(``linearization.interval``) is put back to the checkpoint's: change those in a run from t = 0.
+
 Writes DIR/trace.csv, one row per accepted (sub-)step: its start t and length h (s), the wall time since
 the previous accepted one (s, the attempts given up before it included), all passes made for it, the
 passes of the accepted attempt, and whether it ended in head-disk contact; and DIR/trace.json: totals,
