@@ -25,17 +25,18 @@ from __future__ import annotations
 
 import argparse
 import csv
-import hashlib
 import json
 import shutil
 import time
 import zipfile
+from dataclasses import fields
 from pathlib import Path
 
 import numpy as np
 
 from orchestrator import coupling
 from orchestrator.checkpoint import resume_run
+from orchestrator.fmu import file_sha256
 from orchestrator.results import read_csv
 
 
@@ -46,12 +47,15 @@ def _value(text: str):
         return text
 
 
-def _pairs(items: list[str], flag: str) -> dict:
+def _pairs(items: list[str], flag: str, known: set[str] | None = None) -> dict:
+    """NAME=VALUE items as a dict; with ``known``, a name outside it is refused (a resume drops such fields)."""
     out = {}
     for item in items:
         if "=" not in item:
             raise SystemExit(f"{flag} {item!r}: write NAME=VALUE")
         name, value = item.split("=", 1)
+        if known is not None and name not in known:
+            raise SystemExit(f"{flag} {name!r}: not a field of CouplingSettings ({', '.join(sorted(known))})")
         out[name] = _value(value)
     return out
 
@@ -72,8 +76,9 @@ def _replace_in_zip(fmu: Path, suffix: str, data: bytes) -> None:
 
 
 def prepare(case_dir: Path, out: Path, t_end: float, coupling_settings: dict, bearing: dict,
-            dynamic_py: Path | None) -> Path:
-    """Copy the checkpoint of ``case_dir`` into ``out``/<case> with the changes asked for; returns that folder."""
+            dynamic_py: Path | None) -> tuple[Path, float]:
+    """Copy the checkpoint of ``case_dir`` into ``out``/<case> with the changes asked for; returns that folder
+    and the time (s) the checkpoint resumes from."""
     source = case_dir / "checkpoint"
     if not (source / "run.json").is_file():
         raise SystemExit(f"{case_dir}: no checkpoint (run it with --checkpoint-every N)")
@@ -86,12 +91,12 @@ def prepare(case_dir: Path, out: Path, t_end: float, coupling_settings: dict, be
     if dynamic_py is not None:
         _replace_in_zip(fmus["bearing"], "airbearing/reynolds/dynamic.py", dynamic_py.read_bytes())
     run["fmus"] = {role: str(path.resolve()) for role, path in fmus.items()}
-    run["sha256"] = {role: hashlib.sha256(path.read_bytes()).hexdigest() for role, path in fmus.items()}
+    run["sha256"] = {role: file_sha256(path) for role, path in fmus.items()}
     run["settings"]["t_end"] = t_end
     run["settings"]["coupling"].update(coupling_settings)
     run["bearing_parameters"].update(bearing)
     (ck / "run.json").write_text(json.dumps(run))
-    return target
+    return target, run["step"] * run["settings"]["dt"]
 
 
 def trace(folder: Path, rows: list, min_depth: int = 0, t_from: float = np.inf) -> tuple[dict, int]:
@@ -159,10 +164,10 @@ def main() -> None:
     p.add_argument("--min-depth", type=int, default=0)
     p.add_argument("--from", dest="t_from", type=float, default=0.0)
     args = p.parse_args()
-    changes = {"coupling": _pairs(args.coupling, "--coupling"), "bearing": _pairs(args.bearing, "--bearing")}
-    folder = prepare(args.case_dir, args.out, args.t_end, changes["coupling"], changes["bearing"], args.dynamic_py)
-    start = json.loads((folder / "checkpoint" / "run.json").read_text())
-    t0 = start["step"] * start["settings"]["dt"]
+    changes = {"coupling": _pairs(args.coupling, "--coupling", {f.name for f in fields(coupling.CouplingSettings)}),
+               "bearing": _pairs(args.bearing, "--bearing")}
+    folder, t0 = prepare(args.case_dir, args.out, args.t_end, changes["coupling"], changes["bearing"],
+                         args.dynamic_py)
     rows: list = []
     summary, start_passes = trace(folder, rows, args.min_depth, args.t_from if args.min_depth else np.inf)
     series = read_csv(folder / "timeseries.csv")
