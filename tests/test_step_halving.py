@@ -18,8 +18,9 @@ from standins import StandIn
 PRELOAD = 24.5e-3
 
 
-class _Structure(StandIn):
-    """Outputs that do not matter here: the master's passes only need them to exist."""
+class _ValuesState(StandIn):
+    """A stand-in whose state is its values and whose step changes nothing (the structure here: the master's
+    passes only need its outputs to exist)."""
 
     def do_step(self, t, h):
         pass
@@ -31,7 +32,7 @@ class _Structure(StandIn):
         self.values = dict(state)
 
 
-class _SwingingBearing(_Structure):
+class _SwingingBearing(_ValuesState):
     """Over a step longer than ``longest`` its load swings between +-1000 N from pass to pass (its pass count
     survives a state restore); over shorter steps it is the preload."""
 
@@ -46,7 +47,7 @@ class _SwingingBearing(_Structure):
 
 
 def _system(lost_passes: int, longest: float) -> CoupledSystem:
-    structure = _Structure(list(UNKNOWNS) + list(ATTITUDE_NAMES) + list(RAMP_GAPS))
+    structure = _ValuesState(list(UNKNOWNS) + list(ATTITUDE_NAMES) + list(RAMP_GAPS))
     structure.values.update({gap: 1e-4 for gap in RAMP_GAPS})
     statics = ["static.flying_height", "static.pitch", "static.roll"]
     bearing = _SwingingBearing(list(ATTITUDE_NAMES) + list(LOAD_NAMES) + ["bearing.contact_force"] + statics, longest)
