@@ -131,6 +131,51 @@ def test_coupling_passes_with_other_inputs_do_not_change_a_repeated_pass(reynold
         assert not np.array_equal(passes[0], passes[1])
 
 
+def _hdi_force(fmu: Fmu) -> float:
+    return fmu.get("bearing.contact_force") + fmu.get("bearing.intermolecular_force")
+
+
+def _hdi_stiffness_by_differences(fmu: Fmu, t: float, h: float, delta: float = 1e-11) -> float:
+    """-d(contact + intermolecular force)/d(flying height) (N/m) at flying height h, by central differences of
+    the FMU's outputs after one step to h +- delta from the current state (both are functions of the attitude
+    alone); the FMU is left at its state before."""
+    state = fmu.get_state()
+    h_ref = fmu.refs(["slider.flying_height"])
+    forces = []
+    for sign in (1.0, -1.0):
+        fmu.set_state(state)
+        fmu.set_reals(h_ref, [h + sign * delta])
+        fmu.do_step(t, 1e-6)
+        forces.append(_hdi_force(fmu))
+    fmu.set_state(state)
+    fmu.free_state(state)
+    return -(forces[0] - forces[1]) / (2 * delta)
+
+
+def test_stiffness_output_holds_a_contact_that_closed_since_the_air_film_was_linearized(reynolds_fmu):
+    """``linearization.interval`` spaces out the air film's (costly) K, not the contact and intermolecular parts:
+    lowered into asperity contact within the interval, K_11 has moved from its static value by the change in
+    -d(contact + intermolecular)/dh, compared with central differences of the FMU's own force outputs (1 %).
+    The slider stays above the zero-force spacing of the intermolecular law (0.22 nm), below which a sub-cell's
+    attraction is cut to zero: a kink that central differences across it would not resolve."""
+    with Fmu(reynolds_fmu, "b") as fmu:
+        static = _start(fmu, {**SMALL, "linearization.interval": 1.0})
+        h_ref = fmu.refs(["slider.flying_height"])
+        h, t = static["static.flying_height"], 0.0
+        k_static = _hdi_stiffness_by_differences(fmu, t, h)
+        K_static = fmu.get("bearing.K_11")
+        while fmu.get("bearing.contact_force") < 1e-5:   # 0.25 nm per microsecond towards the disk
+            h -= 0.25e-9
+            fmu.set_reals(h_ref, [h])
+            fmu.do_step(t, 1e-6)
+            t += 1e-6
+            assert t < 60e-6, "the slider did not reach asperity contact"
+        assert fmu.get("bearing.min_clearance") > 0.3e-9
+        k_contact = _hdi_stiffness_by_differences(fmu, t, h)
+        assert abs(k_contact - k_static) > 10 * abs(k_static)
+        assert fmu.get("bearing.K_11") - K_static == pytest.approx(k_contact - k_static, rel=1e-2)
+
+
 def test_serialized_state_restores_in_a_second_instance(reynolds_fmu):
     """fmi2SerializeFMUstate / DeSerialize into another instance: the next step is bit-identical."""
     with Fmu(reynolds_fmu, "a") as a, Fmu(reynolds_fmu, "b") as b:

@@ -19,12 +19,15 @@ static attitude when the host follows docs/interface.md, so the run starts in eq
 Cheap outputs: the loads, clearances and counters are computed in every fmi2DoStep. Outputs that
 cost more are computed when a host reads them: the air shear force (about one residual
 evaluation) at most once per state, and the stiffness and damping matrices ``bearing.K_ij`` and
-``bearing.C_ij`` (one factorization) only when at least ``linearization.interval`` of simulated
-time has passed since they were last computed (0: at every read); they are those of the static
-solution until then. Both are functions of the saved state, so a rollback repeats them exactly.
+``bearing.C_ij``: the air film's part (one factorization) only when at least
+``linearization.interval`` of simulated time has passed since it was last computed (0: at every
+read; that of the static solution until then), the contact and intermolecular stiffness (closed
+form, no solve) at every read, so K holds a contact that closed since the air film's was computed.
+Both are functions of the saved state, so a rollback repeats them exactly.
 
 State (fmi2Get/SetFMUstate): the TransientState (pressure field, the BDF2 history, the attitude
-history, the refresh point of the kept factorization) and the times of the lazy outputs.
+history, the refresh point of the kept factorization), the air film's (K, C) and the times of the
+lazy outputs.
 """
 from __future__ import annotations
 
@@ -84,7 +87,7 @@ def _matrix_vars() -> tuple[Var, ...]:
                 out.append(Var(f"bearing.{symbol}_{i + 1}{j + 1}", "output",
                                _ratio_unit(_LOAD_UNITS[i], _ATTITUDE_UNITS[j], per_second),
                                f"Bearing {what} -d{LOAD_NAMES[i]}/d{ATTITUDE_NAMES[j]}{rate} at the current state "
-                               "(recomputed when read, at most every linearization.interval)"))
+                               "(the air film's recomputed when read, at most every linearization.interval)"))
     return tuple(out)
 
 
@@ -114,7 +117,7 @@ _PARAMETERS = film_parameter_vars(FMU_GRID) + (
         _TS.krylov_iterations, "Integer"),
     Var("solver.krylov_tolerance", "parameter", "1", "Relative residual of the GMRES solve of a Newton step",
         _TS.krylov_tolerance),
-    Var("linearization.interval", "parameter", "s", "Simulated time between recomputations of K and C when read", 1e-4),
+    Var("linearization.interval", "parameter", "s", "Simulated time between recomputations of the air film's K and C when read", 1e-4),
     Var("static.use_cache", "parameter", None, "Read and write the static solution cache ($HDDSHOCK_CACHE)", True,
         "Boolean"),
 )
@@ -166,13 +169,14 @@ class ReynoldsBearingSlave(ContractSlave):
                    "factorizations) with Greenwood-Williamson contact, intermolecular and air shear forces; bearing "
                    "contract of docs/interface.md, SI units, loads about the trailing-edge centre.")
     VARIABLES = _contract_vars() + _PARAMETERS + _OUTPUTS + _matrix_vars()
-    STATE_FIELDS = ("state", "linearized_time", "shear_time")
+    STATE_FIELDS = ("state", "linearized_time", "air_matrices", "shear_time")
     STEP_REJECTIONS = (StepRejected, TransientConvergenceError)
 
     def __init__(self, **kwargs):
         super().__init__(**kwargs)
         self.state = None
         self.linearized_time = None
+        self.air_matrices = None     # (K, C) of the air film alone at linearized_time (None: due)
         self.shear_time = None
         self._in_initialization = False
         self._prepared_for = None
@@ -201,6 +205,7 @@ class ReynoldsBearingSlave(ContractSlave):
             P = self.bearing.solve(start, P0=eq.P).P
         self.state = self.transient.start(start, P, self.time)
         self.linearized_time = self.time
+        self.air_matrices = (eq.stiffness - self.transient.hdi_stiffness(eq.attitude), eq.damping)
         self.shear_time = None
         self._write_matrices(eq.stiffness, eq.damping)
         self._write_outputs()
@@ -333,11 +338,13 @@ class ReynoldsBearingSlave(ContractSlave):
             fx, fy = self.transient.hdi.air_shear(att, pressure, self.bearing.conditions, self.bearing.min_film)
             v["bearing.shear_force_x"], v["bearing.shear_force_y"] = float(fx), float(fy)
             self.shear_time = self.time
-        if names.intersection(_MATRIX_NAMES) and self.time - self.linearized_time >= v["linearization.interval"] \
-                and self.time != self.linearized_time:
-            K, C = self.transient.linearize(self.state)
-            self._write_matrices(K, C)
-            self.linearized_time = self.time
+        if names.intersection(_MATRIX_NAMES):
+            if self.air_matrices is None or (self.time - self.linearized_time >= v["linearization.interval"]
+                                             and self.time != self.linearized_time):
+                self.air_matrices = self.transient.air_linearization(self.state)
+                self.linearized_time = self.time
+            K_air, C = self.air_matrices
+            self._write_matrices(K_air + self.transient.hdi_stiffness(Attitude.from_array(self.state.attitude)), C)
 
 
 def _design_record(design) -> dict:

@@ -796,7 +796,18 @@ class TransientBearing:
                               float(state.P.max() * b.conditions.ambient_pressure))
 
     def linearize(self, state: TransientState) -> tuple[np.ndarray, np.ndarray]:
-        """(K, C) at the state (module docstring): 3x3 each, SI, positive for a restoring bearing."""
+        """(K, C) at the state (module docstring): 3x3 each, SI, positive for a restoring bearing; K of the
+        air film plus the contact and intermolecular stiffness (:meth:`hdi_stiffness`)."""
+        K, C = self.air_linearization(state)
+        return K + self.hdi_stiffness(Attitude.from_array(state.attitude)), C
+
+    def hdi_stiffness(self, attitude: Attitude) -> np.ndarray:
+        """-d(contact + intermolecular load)/d(attitude) (3x3, SI) at ``attitude``: closed form, no solve."""
+        return self.hdi.loads(attitude, stiffness=True).stiffness
+
+    def air_linearization(self, state: TransientState) -> tuple[np.ndarray, np.ndarray]:
+        """(K, C) of the air film alone at the state: one factorization of the steady Jacobian and six
+        triangular-solve pairs."""
         b = self.bearing
         att = Attitude.from_array(state.attitude)
         Hf, Hc, _ = b.spacing_fields(att)
@@ -818,7 +829,6 @@ class TransientBearing:
             dPr = np.zeros(n_all)
             dPr[self._mask] = lu.solve(-source[self._mask])
             C[:, k] = -b.load_sensitivity(dPr.reshape(b.shape))
-        K += self.hdi.loads(att, stiffness=True).stiffness
         return K, C
 
 
