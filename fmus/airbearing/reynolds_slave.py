@@ -117,7 +117,8 @@ _PARAMETERS = film_parameter_vars(FMU_GRID) + (
         _TS.krylov_iterations, "Integer"),
     Var("solver.krylov_tolerance", "parameter", "1", "Relative residual of the GMRES solve of a Newton step",
         _TS.krylov_tolerance),
-    Var("linearization.interval", "parameter", "s", "Simulated time between recomputations of the air film's K and C when read", 1e-4),
+    Var("linearization.interval", "parameter", "s",
+        "Simulated time between recomputations of the air film's K and C when read", 1e-4),
     Var("static.use_cache", "parameter", None, "Read and write the static solution cache ($HDDSHOCK_CACHE)", True,
         "Boolean"),
 )
