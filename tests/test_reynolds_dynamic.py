@@ -216,17 +216,22 @@ def test_a_corner_driven_to_zero_and_negative_spacing_gives_contact_without_fail
     assert np.all(np.isfinite(K)) and np.all(np.isfinite(C)) and K[0, 0] > eq.stiffness[0, 0]
 
 
-def _replay_with_substep_floor(tb, floor, start, P0, path, dt):
+def _replay(tb, start, P0, path, dt, **changes):
     """(sub-steps per step, loads (total F, Mp, Mr, air F, Mp, Mr) after each step) of the attitudes ``path`` in
-    steps of dt from ``start`` with pressure P0, by a copy of ``tb`` whose sub-step rule has the clearance floor."""
-    tb_f = TransientBearing(tb.bearing, tb.hdi, replace(tb.settings, substep_clearance=floor))
-    state, substeps, loads = tb_f.start(start, P0), [], []
+    steps of dt from ``start`` with pressure P0, by a copy of ``tb`` with its settings changed by ``changes``."""
+    tb_c = TransientBearing(tb.bearing, tb.hdi, replace(tb.settings, **changes))
+    state, substeps, loads = tb_c.start(start, P0), [], []
     for a in path:
-        substeps.append(tb_f.substeps(state, dt))
-        state = tb_f.advance(state, Attitude.from_array(a), dt)
-        out = tb_f.loads(state)
+        substeps.append(tb_c.substeps(state, dt))
+        state = tb_c.advance(state, Attitude.from_array(a), dt)
+        out = tb_c.loads(state)
         loads.append(np.r_[out.total, out.air])
     return np.array(substeps), np.array(loads)
+
+
+#: the reference of the sub-step floor's tests: the rule down to the film floor, with the cap lifted so that it
+#: never binds (the default cap of 8 would bind at the film floor and make it no finer than the default)
+FILM_FLOOR = {"substep_clearance": 0.0, "max_substeps": 64}
 
 
 def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flying):
@@ -243,8 +248,8 @@ def test_a_corner_in_contact_needs_no_sub_steps_below_the_substep_clearance(flyi
     droll = brentq(lambda r: lowest(r) + 4.5e-9, 0.0, 1e-3)
 
     path = [a0 + np.array([0.0, 0.0, droll * (1 - abs(k - 60) / 60)]) for k in range(120)]
-    n_floor, resolved = _replay_with_substep_floor(tb, 0.0, eq.attitude, eq.P, path, 1e-6)
-    n, loads = _replay_with_substep_floor(tb, tb.settings.substep_clearance, eq.attitude, eq.P, path, 1e-6)
+    n_floor, resolved = _replay(tb, eq.attitude, eq.P, path, 1e-6, **FILM_FLOOR)
+    n, loads = _replay(tb, eq.attitude, eq.P, path, 1e-6)
     assert n.max() <= 2 and n_floor.max() >= 4 * n.max() and n.sum() < 0.6 * n_floor.sum()
     peak = np.abs(resolved).max(axis=0)
     assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= 1e-4 * peak[:3])
@@ -268,10 +273,9 @@ def test_a_slider_pitching_about_a_corner_in_contact_takes_sub_steps_by_each_nod
     dt, ramp = 1e-6, 10
     path = [a0 + np.array([0.0, 50e-6 * math.sin(2 * math.pi * 100e3 * k * dt), droll * min(1.0, k / ramp)])
             for k in range(1, 81)]
-    n, loads = _replay_with_substep_floor(tb, tb.settings.substep_clearance, eq.attitude, eq.P, path, dt)
-    fine = replace(tb.settings, max_substep=dt / 32, max_substeps=64, motion_fraction=tb.settings.motion_fraction / 4)
-    _, resolved = _replay_with_substep_floor(TransientBearing(tb.bearing, tb.hdi, fine), fine.substep_clearance,
-                                             eq.attitude, eq.P, path, dt)
+    n, loads = _replay(tb, eq.attitude, eq.P, path, dt)
+    _, resolved = _replay(tb, eq.attitude, eq.P, path, dt, max_substep=dt / 32, max_substeps=64,
+                          motion_fraction=tb.settings.motion_fraction / 4)
     # what the corner rule asks for each step's own motion: the corners' largest spacing change over the least
     # clearance at the step's end
     arms = corner_arms(tb.bearing.design)
@@ -290,9 +294,11 @@ def test_a_slider_pitching_about_a_corner_in_contact_takes_sub_steps_by_each_nod
 def test_a_landing_approach_needs_no_sub_steps_below_the_substep_clearance(flying, speed):
     """A landing-like heave at 0.1 and 1 m/s, in the 20 ns steps a coupled landing takes: from 50 nm above
     the flying attitude down until the lowest node is 5 nm into the disk, and back. Against the same motion
-    resolved down to the film floor (substep_clearance = 0): the default 10 nm floor takes fewer sub-steps,
-    and the loads agree to 2e-5 of their peak, the air part to 3e-3 of its own, the impulse of the total
-    load to 3e-5 (measured: 4.7e-6, 1.0e-3, 6.3e-6 at 0.1 m/s; 1.2e-7, 4.4e-6, 2.9e-9 at 1 m/s)."""
+    resolved down to the film floor (substep_clearance = 0, up to 64 sub-steps per step): the default 10 nm
+    floor takes fewer sub-steps (measured: 67 against 221 at 0.1 m/s, 29 against 85 at 1 m/s, where the cap
+    of 8 binds at the contact), and the loads agree to 2e-5 of their peak, the air part to 3e-3 of its own,
+    the impulse of the total load to 3e-5 (measured: 4.7e-6, 1.0e-3, 6.3e-6 at 0.1 m/s; 1.1e-7, 3.8e-6,
+    3.9e-9 at 1 m/s)."""
     tb, eq = flying
     top = eq.attitude.as_array() + np.array([50e-9, 0.0, 0.0])
     nodes = tb.bearing.cells.nodes
@@ -302,8 +308,8 @@ def test_a_landing_approach_needs_no_sub_steps_below_the_substep_clearance(flyin
     P_top = tb.bearing.solve(Attitude.from_array(top), P0=eq.P).P
 
     path = [top + np.array([dz * (1 - abs(k + 1 - n_half) / n_half), 0.0, 0.0]) for k in range(2 * n_half + 1)]
-    n_floor, resolved = _replay_with_substep_floor(tb, 0.0, Attitude.from_array(top), P_top, path, dt)
-    n, loads = _replay_with_substep_floor(tb, tb.settings.substep_clearance, Attitude.from_array(top), P_top, path, dt)
+    n_floor, resolved = _replay(tb, Attitude.from_array(top), P_top, path, dt, **FILM_FLOOR)
+    n, loads = _replay(tb, Attitude.from_array(top), P_top, path, dt)
     assert n.sum() < n_floor.sum()
     peak = np.abs(resolved).max(axis=0)
     assert np.all(np.abs(loads[:, :3] - resolved[:, :3]).max(axis=0) <= 2e-5 * peak[:3])

@@ -321,7 +321,7 @@ class TransientSettings:
     max_substep: float = 1e-6        # s
     motion_fraction: float = 0.25    # spacing change per sub-step / minimum clearance
     substep_clearance: float = 1e-8  # m: the sub-step rule's clearance is not taken below this
-    max_substeps: int = 16
+    max_substeps: int = 8
     max_chord: int = 8
     refresh_rate: float = 0.3
     refresh_motion: float = 0.2
