@@ -17,8 +17,13 @@ initialization (``solver.*``) takes the new value; one it reads from its values 
 
 Writes DIR/trace.csv, one row per accepted (sub-)step: its start t and length h (s), the wall time since
 the previous accepted one (s, the attempts given up before it included), all passes made for it, the
-passes of the accepted attempt, and whether it ended in head-disk contact; and DIR/trace.json: totals,
-the wall time in sub-steps that needed a halving, per sub-step length, and the contact impulse of the
+passes of the accepted attempt, and whether it ended in head-disk contact; DIR/passes.csv, one row per
+coupling pass: its attempt (a number), t and h (s), wall time (s), the bearing's minimum clearance (m)
+and contact force (N) at the pass's end, the bearing's sub-steps, factorizations and chord iterations
+in it, and how its attempt ended (converged, also when the step is then iterated again as an impact
+step; lost: the first passes all far off; stall: no progress; other; a pass an FMU refuses is not
+recorded); and DIR/trace.json: totals, the wall time in sub-steps that needed a halving, per sub-step
+length, per attempt outcome and per band of the passes' clearance, and the contact impulse of the
 window. Run two variants at a time on the two cores and compare them with each other only.
 """
 from __future__ import annotations
@@ -99,11 +104,48 @@ def prepare(case_dir: Path, out: Path, t_end: float, coupling_settings: dict, be
     return target, run["step"] * run["settings"]["dt"]
 
 
-def trace(folder: Path, rows: list, min_depth: int = 0, t_from: float = np.inf) -> tuple[dict, int]:
-    """Resume ``folder`` with every accepted (sub-)step recorded into ``rows``; returns the run's summary and
-    the master's pass count at the start of the window."""
+#: bearing outputs read after every pass (passes.csv): bearing.substeps is the pass's own count, the two
+#: counters after it count over the run (passes.csv has their increase over the attempt's start state)
+PASS_OUTPUTS = ("bearing.min_clearance", "bearing.contact_force", "bearing.substeps", "bearing.factorizations",
+                "bearing.chord_iterations")
+
+
+def trace(folder: Path, rows: list, passes: list, min_depth: int = 0, t_from: float = np.inf) -> tuple[dict, int]:
+    """Resume ``folder`` with every accepted (sub-)step recorded into ``rows`` and every pass into ``passes``
+    (the passes.csv columns); returns the run's summary and the master's pass count at the start of the
+    window."""
     converge, step = coupling.CoupledSystem._converge, coupling.CoupledSystem.step
+    one_pass, iterate = coupling.CoupledSystem._pass, coupling.CoupledSystem._iterate
     clock, start = [time.perf_counter()], []
+    attempt = {"number": 0, "counters": np.zeros(2)}
+
+    def outputs(system) -> np.ndarray:
+        if not hasattr(system, "_trace_refs"):
+            system._trace_refs = system.bearing.refs(PASS_OUTPUTS)
+        return system.bearing.get_reals(system._trace_refs)
+
+    def traced_iterate(system, t, h, s_state, b_state, impact=False, can_halve=False):
+        attempt["number"] += 1
+        attempt["counters"] = outputs(system)[3:]      # the step's start state: each pass restores it
+        first, outcome = len(passes), "other"
+        try:
+            result = iterate(system, t, h, s_state, b_state, impact, can_halve)
+            outcome = "converged"
+            return result
+        except coupling.CouplingError as exc:
+            outcome = "lost" if " lost " in str(exc) else "stall" if " stalls " in str(exc) else "other"
+            raise
+        finally:
+            for row in passes[first:]:
+                row[-1] = outcome
+
+    def traced_pass(system, t, h, x, impact=False):
+        began = time.perf_counter()
+        result = one_pass(system, t, h, x, impact)
+        wall = time.perf_counter() - began
+        out = outputs(system)
+        passes.append([attempt["number"], t, h, wall, out[0], out[1], out[2], *(out[3:] - attempt["counters"]), ""])
+        return result
 
     def traced_converge(system, t, h, s_state, b_state, can_halve):
         report = converge(system, t, h, s_state, b_state, can_halve)
@@ -122,10 +164,35 @@ def trace(folder: Path, rows: list, min_depth: int = 0, t_from: float = np.inf) 
 
     coupling.CoupledSystem._converge = traced_converge
     coupling.CoupledSystem.step = forced_step
+    coupling.CoupledSystem._pass, coupling.CoupledSystem._iterate = traced_pass, traced_iterate
     try:
         return resume_run(folder, progress=True, checkpoint_every=0), (start or [0])[0]
     finally:
         coupling.CoupledSystem._converge, coupling.CoupledSystem.step = converge, step
+        coupling.CoupledSystem._pass, coupling.CoupledSystem._iterate = one_pass, iterate
+
+
+#: bands of the passes' end clearance (m) in trace.json
+CLEARANCE_BANDS = (-np.inf, -1e-6, -1e-7, -1e-8, 0.0, 1e-8, 1e-7, np.inf)
+
+
+def pass_totals(passes: list) -> dict:
+    """trace.json's per-outcome and per-clearance-band totals of the passes.csv rows."""
+    outcome = np.array([row[-1] for row in passes])
+    wall, clearance, substeps, factorizations = (np.array([row[i] for row in passes], float) for i in (3, 4, 6, 7))
+
+    def totals(m: np.ndarray) -> dict:
+        n = int(m.sum())
+        return {"passes": n, "wall_s": float(wall[m].sum()),
+                "mean_wall_ms": 1e3 * float(wall[m].mean()) if n else None,
+                "mean_bearing_substeps": float(substeps[m].mean()) if n else None,
+                "mean_factorizations": float(factorizations[m].mean()) if n else None}
+
+    by_band = {}
+    for lo, hi in zip(CLEARANCE_BANDS[:-1], CLEARANCE_BANDS[1:]):
+        in_band = (clearance >= lo) & (clearance < hi)
+        by_band[f"{lo:g}..{hi:g} m"] = {o: totals(in_band & (outcome == o)) for o in sorted(set(outcome))}
+    return {"per_outcome": {o: totals(outcome == o) for o in sorted(set(outcome))}, "per_clearance": by_band}
 
 
 def report(rows: list, start_passes: int, series: dict, t0: float) -> tuple[np.ndarray, dict]:
@@ -169,9 +236,11 @@ def main() -> None:
     folder, t0 = prepare(args.case_dir, args.out, args.t_end, changes["coupling"], changes["bearing"],
                          args.dynamic_py)
     rows: list = []
-    summary, start_passes = trace(folder, rows, args.min_depth, args.t_from if args.min_depth else np.inf)
+    passes: list = []
+    summary, start_passes = trace(folder, rows, passes, args.min_depth, args.t_from if args.min_depth else np.inf)
     series = read_csv(folder / "timeseries.csv")
     table, result = report(rows, start_passes, series, t0)
+    result["passes_by"] = pass_totals(passes)
     result.update({"case": folder.name, **changes,
                    "dynamic_py": str(args.dynamic_py) if args.dynamic_py else None,
                    "min_depth": args.min_depth, "from_s": args.t_from, "status": summary["status"]})
@@ -179,8 +248,14 @@ def main() -> None:
         writer = csv.writer(f)
         writer.writerow(["t [s]", "h [s]", "wall [s]", "passes [1]", "accepted passes [1]", "contact [1]"])
         writer.writerows(table.tolist())
+    with open(args.out / "passes.csv", "w", newline="") as f:
+        writer = csv.writer(f)
+        writer.writerow(["attempt [1]", "t [s]", "h [s]", "wall [s]", "min clearance [m]", "contact force [N]",
+                         "bearing sub-steps [1]", "factorizations [1]", "chord iterations [1]", "outcome"])
+        writer.writerows(passes)
     (args.out / "trace.json").write_text(json.dumps(result, indent=1))
-    print(json.dumps({k: v for k, v in result.items() if k != "per_substep_length_s"}, indent=1))
+    print(json.dumps({k: v for k, v in result.items() if k not in ("per_substep_length_s", "passes_by")}, indent=1))
+    print(json.dumps(result["passes_by"]["per_outcome"], indent=1))
 
 
 if __name__ == "__main__":
