@@ -30,9 +30,10 @@ the largest relative spacing change over the grid nodes i during the previous co
 itself per sub-step at most. Until session 10, m was the largest change at the slider's corners
 over the least clearance anywhere: a slider pitching or rolling about a corner in contact (its
 leading edge moving tens of nanometres per microsecond at a hundred nanometres of clearance,
-the corner still) took the cap's 16 sub-steps (the cap until session 13) where each node needs one or two (a case III
-corner-contact window replayed through the bearing: 186 sub-steps instead of 1495, loads within
-1.3e-3 of their peak against a 4x finer reference; docs/airbearing_dynamic.md). Where the
+the corner still) took the cap's 16 sub-steps (the cap until session 13) where each node needs
+one or two (a case III corner-contact window replayed through the bearing: 186 sub-steps
+instead of 1495, loads within 1.3e-3 of their peak against a 4x finer reference;
+docs/airbearing_dynamic.md). Where the
 clearance is below ten nanometres it is so at a corner, whose film carries little of the load
 against the rest of the air bearing and the asperity contact (and is floored at ``min_film``), so
 resolving its relative change there buys no accuracy: with c_i floored at the film floor (0.3 nm)
