@@ -21,8 +21,8 @@ passes of the accepted attempt, and whether it ended in head-disk contact; DIR/p
 coupling pass: its attempt (a number), t and h (s), wall time (s), the bearing's minimum clearance (m)
 and contact force (N) at the pass's end, the bearing's sub-steps, factorizations and chord iterations
 in it, and how its attempt ended (converged, also when the step is then iterated again as an impact
-step; lost: the first passes all far off; stall: no progress; other; a pass an FMU refuses is not
-recorded); and DIR/trace.json: totals, the wall time in sub-steps that needed a halving, per sub-step
+step; otherwise the coupling's reason for giving it up: lost, stalled, not converged, rejected; a pass an
+FMU refuses is not recorded); and DIR/trace.json: totals, the wall time in sub-steps that needed a halving, per sub-step
 length, per attempt outcome and per band of the passes' clearance, and the contact impulse of the
 window. Run two variants at a time on the two cores and compare them with each other only.
 """
@@ -117,7 +117,7 @@ def trace(folder: Path, rows: list, passes: list, min_depth: int = 0, t_from: fl
     converge, step = coupling.CoupledSystem._converge, coupling.CoupledSystem.step
     one_pass, iterate = coupling.CoupledSystem._pass, coupling.CoupledSystem._iterate
     clock, start = [time.perf_counter()], []
-    attempt = {"number": 0, "counters": np.zeros(2)}
+    attempt = {"number": 0, "counters": None}
 
     def outputs(system) -> np.ndarray:
         if not hasattr(system, "_trace_refs"):
@@ -127,13 +127,13 @@ def trace(folder: Path, rows: list, passes: list, min_depth: int = 0, t_from: fl
     def traced_iterate(system, t, h, s_state, b_state, impact=False, can_halve=False):
         attempt["number"] += 1
         attempt["counters"] = outputs(system)[3:]      # the step's start state: each pass restores it
-        first, outcome = len(passes), "other"
+        first, outcome = len(passes), "error"
         try:
             result = iterate(system, t, h, s_state, b_state, impact, can_halve)
             outcome = "converged"
             return result
         except coupling.CouplingError as exc:
-            outcome = "lost" if " lost " in str(exc) else "stall" if " stalls " in str(exc) else "other"
+            outcome = exc.reason
             raise
         finally:
             for row in passes[first:]:

@@ -83,7 +83,12 @@ STIFFNESS_NAMES = tuple(f"bearing.K_{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3
 
 
 class CouplingError(RuntimeError):
-    """A coupled step that did not converge."""
+    """A coupled step that did not converge; ``reason`` says how: "rejected" (an FMU refused the step),
+    "lost" (the first passes all far off), "stalled" (no progress) or "not converged" (out of passes)."""
+
+    def __init__(self, message: str, reason: str = "not converged"):
+        super().__init__(message)
+        self.reason = reason
 
 
 @dataclass(frozen=True)
@@ -339,7 +344,7 @@ class CoupledSystem:
             try:
                 hx, ys = self._pass(t, h, x, impact)
             except FmuStepDiscarded as exc:  # an FMU refused this step: a shorter one may do
-                raise CouplingError(f"step of {h:.3g} s at t = {t:.9g} s rejected: {exc}") from None
+                raise CouplingError(f"step of {h:.3g} s at t = {t:.9g} s rejected: {exc}", "rejected") from None
             residual = self._residual(x, hx)
             misfit = float(np.max(np.abs(hx - x) / self._x_scale))   # unlike the residual, not bounded by 1
             attitude = ys[:3]
@@ -369,14 +374,15 @@ class CoupledSystem:
                 # predictor, 10^17 N after it in case III); half the step brings it into reach
                 raise CouplingError(
                     f"strong coupling lost at t = {t + h:.9g} s (step {h:.3g} s): the first {k} passes all left "
-                    f"relative interface residuals above {LOST:g}")
+                    f"relative interface residuals above {LOST:g}", "lost")
             if (can_halve and len(residuals) > 2 * window
                     and min(residuals[-window:]) >= min(residuals[:-window])):
                 # no progress over the last `window` passes (an impact the step cannot resolve): a
                 # shorter step, now, rather than the remaining passes
                 raise CouplingError(
                     f"strong coupling stalls at t = {t + h:.9g} s (step {h:.3g} s): the relative interface "
-                    f"residual has not fallen below {min(residuals):.3g} in the last {window} of {k} passes")
+                    f"residual has not fallen below {min(residuals):.3g} in the last {window} of {k} passes",
+                    "stalled")
             x_next = acc.update(x / self._x_scale, hx / self._x_scale) * self._x_scale
             if (self.settings.update_test and residual < self.settings.tolerance and acc.estimates_error
                     and x is x_pass and self._residual(x, x_next) < self.settings.tolerance):
