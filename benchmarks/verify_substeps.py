@@ -1,13 +1,13 @@
 """Verification of the Reynolds bearing's sub-step rule along a recorded trajectory: cost against accuracy.
 
 The dynamic bearing splits a communication step into sub-steps by its motion rule
-(fmus/airbearing/reynolds/dynamic.py, "Sub-stepping"); near the disk that is up to
-``max_substeps`` (8) per step and most of a coupled run's cost. This script takes the slider attitude a coupled run recorded
-(``slider.flying_height``, ``slider.pitch``, ``slider.roll`` of a timeseries.csv: the bearing's
-inputs), replays a window of it through dynamic.TransientBearing alone (no structure, no coupling;
-the attitude linear between the recorded steps, as the FMU takes it), once per settings variant,
-and compares the load histories with a reference of 4x finer sub-steps (at most 0.25 us each,
-motion fraction 1/16, up to 64 per step, the clearance floor of the rule 2.5 nm):
+(fmus/airbearing/reynolds/dynamic.py, "Sub-stepping"); near the disk that is up to ``max_substeps``
+(8) per step and most of a coupled run's cost. This script takes the slider attitude a coupled run
+recorded (``slider.flying_height``, ``slider.pitch``, ``slider.roll`` of a timeseries.csv: the
+bearing's inputs), replays a window of it through dynamic.TransientBearing alone (no structure, no
+coupling; the attitude linear between the recorded steps, as the FMU takes it), once per settings
+variant, and compares the load histories with a reference of 4x finer sub-steps (at most 0.25 us
+each, motion fraction 1/16, up to 64 per step, the clearance floor of the rule 2.5 nm):
 
 - per variant: wall time, sub-steps, factorizations;
 - the RMS and largest difference of the total load (air + contact + intermolecular), of the air

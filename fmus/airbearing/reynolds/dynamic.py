@@ -24,25 +24,23 @@ Sub-stepping: a communication step h is split into n equal sub-steps with
     n = max(ceil(h / max_substep), ceil(m h / (h_prev motion_fraction))),  1 <= n <= max_substeps,
     m = max_i |dh_i| / c_i,
 
-the largest relative spacing change over the grid nodes i during the previous communication step
-(of length h_prev): dh_i the node's spacing change, c_i its clearance at the step's end, not below
-``substep_clearance`` (10 nm). Each node's spacing so changes by about ``motion_fraction`` of
-itself per sub-step at most. Until session 10, m was the largest change at the slider's corners
-over the least clearance anywhere: a slider pitching or rolling about a corner in contact (its
-leading edge moving tens of nanometres per microsecond at a hundred nanometres of clearance,
-the corner still) took the cap's 16 sub-steps (the cap until session 13) where each node needs
-one or two (a case III corner-contact window replayed through the bearing: 186 sub-steps
-instead of 1495, loads within 1.3e-3 of their peak against a 4x finer reference;
-docs/airbearing_dynamic.md). Where the
-clearance is below ten nanometres it is so at a corner, whose film carries little of the load
-against the rest of the air bearing and the asperity contact (and is floored at ``min_film``), so
-resolving its relative change there buys no accuracy: with c_i floored at the film floor (0.3 nm)
-instead, a corner rolled into contact takes up to 4 sub-steps per step instead of 1 (twice the
-work in all) for loads within 1.5e-5 of their peak (air part within 1.1e-3), and a landing-like
-approach at 0.1 m/s in 20 ns steps 2.5x the sub-steps for loads within 5e-6 of their peak
-(tests/test_reynolds_dynamic.py).
-The count depends on the saved state only, never on the step's input, so a coupling iteration
-sees a smooth bearing.
+the largest relative spacing change over the grid nodes i during the previous communication step (of
+length h_prev): dh_i the node's spacing change, c_i its clearance at the step's end, not below
+``substep_clearance`` (10 nm). Each node's spacing so changes by about ``motion_fraction`` of itself
+per sub-step at most. Until session 10, m was the largest change at the slider's corners over the
+least clearance anywhere: a slider pitching or rolling about a corner in contact (its leading edge
+moving tens of nanometres per microsecond at a hundred nanometres of clearance, the corner still)
+took the cap's 16 sub-steps (the cap until session 13) where each node needs one or two (a case III
+corner-contact window replayed through the bearing: 186 sub-steps instead of 1495, loads within
+1.3e-3 of their peak against a 4x finer reference; docs/airbearing_dynamic.md). Where the clearance
+is below ten nanometres it is so at a corner, whose film carries little of the load against the rest
+of the air bearing and the asperity contact (and is floored at ``min_film``), so resolving its
+relative change there buys no accuracy: with c_i floored at the film floor (0.3 nm) instead, a
+corner rolled into contact takes up to 4 sub-steps per step instead of 1 (twice the work in all) for
+loads within 1.5e-5 of their peak (air part within 1.1e-3), and a landing-like approach at 0.1 m/s
+in 20 ns steps 2.5x the sub-steps for loads within 5e-6 of their peak
+(tests/test_reynolds_dynamic.py). The count depends on the saved state only, never on the step's
+input, so a coupling iteration sees a smooth bearing.
 
 Nonlinear solve per sub-step: **modified (chord) Newton** with a kept sparse LU factorization of
 the Jacobian of the time-discrete residual,
