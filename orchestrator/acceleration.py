@@ -15,10 +15,11 @@ contact". Each strategy turns the current iterate x_k and its image H(x_k) into 
   predictor missed), the step starts afresh with relaxation instead. Stale columns from the
   other side of a contact kink throw the second pass deep into the contact (10^4 N seen in
   case II at 1.40 ms) and cost about twice the passes.
-- :class:`ModelChord`: the chord method x_{k+1} = x_k - (G - I)^{-1} r_k on a model G of the
-  Jacobian dH/dx held fixed over the step (the master builds G from the bearing's stiffness and
-  the structure's step compliance, orchestrator/coupling.py). It needs no secant history, so it
-  serves the steps where the history is worthless: those that start far from their solution.
+- :class:`ModelChord`: the chord method x_{k+1} = x_k - M r_k on a model G of the Jacobian
+  dH/dx (the master builds G from the bearing's stiffness and the structure's step compliance,
+  orchestrator/coupling.py), M = (G - I)^{-1} corrected by the secants of the step's own passes
+  (multi-secant Broyden). It needs no history from earlier steps, so it serves the steps where
+  that history is worthless: those that start far from their solution.
 
 ``estimates_error``: the update x_{k+1} - x_k of a quasi-Newton strategy (IQN-ILS, the model
 chord) is its estimate of the error left in x_k, which the master's ``update_test`` uses to stop.
@@ -28,6 +29,23 @@ from __future__ import annotations
 from collections import deque
 
 import numpy as np
+
+
+def filtered(V: np.ndarray, W: np.ndarray, eps: float) -> tuple[np.ndarray, np.ndarray]:
+    """The columns of V (and the same of W) not (nearly) linearly dependent on newer ones, the newest first:
+    a column is dropped when its part orthogonal to the kept ones is below ``eps`` of its norm (QR filtering)."""
+    keep = []
+    basis = np.zeros((V.shape[0], 0))
+    for j in range(V.shape[1]):
+        v = V[:, j]
+        norm = np.linalg.norm(v)
+        if norm == 0.0:
+            continue
+        rest = v - basis @ (basis.T @ v)
+        if np.linalg.norm(rest) > eps * norm and basis.shape[1] < V.shape[0]:
+            basis = np.column_stack([basis, rest / np.linalg.norm(rest)])
+            keep.append(j)
+    return V[:, keep], W[:, keep]
 
 
 class Relaxation:
@@ -112,26 +130,11 @@ class IQNILS:
         W = self._W + [w for step in old for w in step[1]]
         if not V:
             return x + self.omega0 * r
-        Vm, Wm = self._filtered(np.column_stack(V), np.column_stack(W))
+        Vm, Wm = filtered(np.column_stack(V), np.column_stack(W), self.filter_eps)
         if Vm.shape[1] == 0:
             return x + self.omega0 * r
         c, *_ = np.linalg.lstsq(Vm, -r, rcond=None)
         return hx + Wm @ c
-
-    def _filtered(self, V: np.ndarray, W: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """Drop columns that are (nearly) linearly dependent on newer ones (QR filtering)."""
-        keep = []
-        basis = np.zeros((V.shape[0], 0))
-        for j in range(V.shape[1]):
-            v = V[:, j]
-            norm = np.linalg.norm(v)
-            if norm == 0.0:
-                continue
-            rest = v - basis @ (basis.T @ v)
-            if np.linalg.norm(rest) > self.filter_eps * norm and basis.shape[1] < V.shape[0]:
-                basis = np.column_stack([basis, rest / np.linalg.norm(rest)])
-                keep.append(j)
-        return V[:, keep], W[:, keep]
 
     def end_step(self) -> None:
         if self.reuse_steps > 0 and self._V:
@@ -139,20 +142,46 @@ class IQNILS:
 
 
 class ModelChord:
-    """Chord iteration on a fixed model Jacobian G of H (scaled variables): r(x) = H(x) - x has the
-    model Jacobian G - I, and each pass moves x by -(G - I)^{-1} r. Convergence is linear, at the
-    rate of the model's error; it is not a strategy of its own on the command line."""
+    """The chord iteration on a model G of the Jacobian of H (scaled variables), corrected by the step's secants.
+
+    r(x) = H(x) - x has the model Jacobian G - I. The first pass moves x by -M0 r with M0 = (G - I)^{-1};
+    after it, the inverse model is the least change of M0 that maps the step's residual differences
+    dR = [r_(i+1) - r_i] onto its iterate differences dX = [x_(i+1) - x_i] (the multi-secant, "generalized"
+    Broyden update; Fang & Saad 2009, Haelterman et al. 2009):
+
+        M = M0 + (dX - M0 dR) (dR^T dR)^-1 dR^T,      x_(k+1) = x_k - M0 r_k - (dX - M0 dR) c,
+        c = argmin |dR c - r_k|.
+
+    On a linear map M is then exact on the span of the secants, so the error the model leaves shrinks
+    with every pass instead of by the model's error rate (the plain chord, 0.03-0.07 per pass with the
+    slider held on the disk). Columns (nearly) dependent on newer ones are dropped (QR filtering, as in
+    IQN-ILS). It is not a strategy of its own on the command line."""
     name = "model-chord"
     estimates_error = True
 
-    def __init__(self, G: np.ndarray):
+    def __init__(self, G: np.ndarray, filter_eps: float = 1e-10):
         self._inverse = np.linalg.inv(G - np.eye(G.shape[0]))
+        self.filter_eps = filter_eps
+        self._dX: list[np.ndarray] = []
+        self._dR: list[np.ndarray] = []
+        self._x_prev = self._r_prev = None
 
     def start_step(self) -> None:
         pass
 
     def update(self, x: np.ndarray, hx: np.ndarray) -> np.ndarray:
-        return x - self._inverse @ (hx - x)
+        r = hx - x
+        if self._r_prev is not None:
+            self._dX.insert(0, x - self._x_prev)
+            self._dR.insert(0, r - self._r_prev)
+        self._x_prev, self._r_prev = x, r
+        x_next = x - self._inverse @ r
+        if self._dR:
+            dR, dX = filtered(np.column_stack(self._dR), np.column_stack(self._dX), self.filter_eps)
+            if dR.shape[1]:
+                c, *_ = np.linalg.lstsq(dR, r, rcond=None)
+                x_next -= (dX - self._inverse @ dR) @ c
+        return x_next
 
     def end_step(self) -> None:
         pass

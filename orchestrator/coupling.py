@@ -36,6 +36,8 @@ with the chord method (acceleration.ModelChord) on the model Jacobian
 
     dH/dx ≈ G = [ -K S_a ; -Kc [g < 0] S_g ]
 
+and corrects the model's inverse by the secants of the step's own passes (the multi-secant Broyden
+update of acceleration.ModelChord: IQN-ILS started from the model instead of a blind relaxation).
 K is the bearing's stiffness output ``bearing.K_ij`` at the step's start, S_a and S_g the
 structure's step compliance (the attitude's and the ramp gaps' response to the inputs, five
 extra structure steps from the saved state, exact for a linear structure), Kc the ramp contact
@@ -44,8 +46,7 @@ low-frequency squeeze damping, which at 1 nm and microsecond steps overstates th
 by orders of magnitude (the chord then creeps at 0.65 per pass). Bearings without stiffness
 outputs keep IQN-ILS throughout, and a step whose chord diverges (a pass leaves more than twice
 the smallest scaled misfit |H(x) - x| / s of the step so far) or creeps (two passes in a row
-contract the misfit by less than ``chord_rate`` = 1/2: the chord converges linearly, at the rate
-of the model's error, 0.03-0.07 per pass in the trapped state) continues with IQN-ILS from its
+contract the misfit by less than ``chord_rate`` = 1/2) continues with IQN-ILS from its
 best pass, and the chord sits out the next ``chord_rest`` (20) accepted steps and sub-steps
 (the halves of the step, if it is halved, among them). So it serves runs of steps like each
 other (the slider held on the disk), not the bounces between contacts, where the stiffness of
@@ -89,6 +90,9 @@ class CouplingError(RuntimeError):
     def __init__(self, message: str, reason: str = "not converged"):
         super().__init__(message)
         self.reason = reason
+
+    def __reduce__(self):   # keep the reason when pickled (an error sent back from another process)
+        return type(self), (str(self), self.reason)
 
 
 @dataclass(frozen=True)

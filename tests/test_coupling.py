@@ -10,6 +10,7 @@ tolerance; loose coupling (one lagged pass per step) must differ at first order 
 from __future__ import annotations
 
 import json
+import pickle
 from pathlib import Path
 
 import numpy as np
@@ -21,7 +22,7 @@ from fmus.structure.newmark import NewmarkIntegrator, NewmarkState
 from fmus.structure.slave import StructureSlave
 from fmus.structure.shock import ShockPulse
 from orchestrator.cases import Case, Shock
-from orchestrator.coupling import CouplingSettings
+from orchestrator.coupling import CouplingError, CouplingSettings
 from orchestrator.errors import RunError
 from orchestrator.results import read_csv
 from orchestrator.run import RunSettings, run_case
@@ -123,6 +124,12 @@ def test_non_convergence_stops_with_a_clear_error_and_keeps_results(built_fmus, 
     assert not summary["coupling"]["converged"]
     series = read_csv(tmp_path / "II" / "timeseries.csv")
     assert series["time"][-1] == pytest.approx(summary["t_reached_s"])
+
+
+def test_a_coupling_error_keeps_its_reason_across_processes():
+    """An error sent back from another process is pickled: the reason a step was given up survives."""
+    error = pickle.loads(pickle.dumps(CouplingError("strong coupling lost at t = 1 s", "lost")))
+    assert isinstance(error, CouplingError) and error.reason == "lost" and "lost at t = 1 s" in str(error)
 
 
 def test_static_equilibrium_at_start(built_fmus, tmp_path):

@@ -41,6 +41,30 @@ def test_the_chord_on_the_exact_jacobian_of_a_linear_map_lands_on_its_fixed_poin
     assert np.allclose(x1, x_star, rtol=1e-12, atol=1e-12)
 
 
+def test_the_secants_correct_a_wrong_model_so_a_linear_map_converges_within_n_plus_one_passes():
+    """The multi-secant correction is exact on the span of the step's secants: with n independent secants of
+    a linear map on R^n the next update lands on the fixed point (at most n + 1 passes), where the plain chord
+    on a 40 % wrong model only creeps or diverges (the reference: the fixed point solved directly)."""
+    rng = np.random.default_rng(7)
+    n = 5
+    A, b = rng.normal(size=(n, n)) * 30.0, rng.normal(size=n)
+    x_star = np.linalg.solve(np.eye(n) - A, b)
+    G = A * (1.0 + 0.4 * rng.uniform(-1.0, 1.0, size=(n, n)))   # the model: every entry up to 40 % off
+
+    def errors(chord: ModelChord, passes: int) -> list[float]:
+        x, out = np.zeros(n), []
+        for _ in range(passes):
+            x = chord.update(x, A @ x + b)
+            out.append(float(np.max(np.abs(x - x_star)) / np.max(np.abs(x_star))))
+        return out
+
+    corrected = errors(ModelChord(G), n + 1)
+    plain = ModelChord(G)
+    plain.update = lambda x, hx: x - plain._inverse @ (hx - x)   # the chord without its secants
+    assert corrected[-1] < 1e-10
+    assert min(errors(plain, n + 1)) > 1e-3
+
+
 class PressedSlider(Slider):
     """The rigid slider of tests/test_impact_steps.py (mass MASS), pressed down by the preload and
     shaken by the base: m x'' = F - P + m a sin(2 pi f t)."""
