@@ -1,6 +1,7 @@
 """The master's model chord (orchestrator/coupling.py, acceleration.ModelChord).
 
-References: (1) a linear fixed point, which the chord on the exact Jacobian reaches in one update;
+References: (1) a linear fixed point, which the chord on the exact Jacobian reaches in one update
+and, corrected by its secants, on a wrong model within n + 1 passes;
 (2) the monolithic solution of the same integrator (each step's load solved directly by brentq),
 which the model chord must reproduce while taking fewer passes than IQN-ILS alone
 (``chord_above = inf``). The problem is the one
