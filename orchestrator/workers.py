@@ -2,9 +2,10 @@
 ``hddshock convergence``, as :class:`Job` s that differ in their settings too).
 
 The cases share nothing but their FMU files and the output folder (each writes its own
-``<out>/<case>/``), so on a machine with two cores cases II and III of the study (about half an hour
-each) run at the same time, and the study takes about as long as its longest case plus the
-shortest instead of the three one after the other. The pool is
+``<out>/<case>/``), so on a machine with two cores cases II and III of the study (12 and 15 minutes)
+run at the same time. Runs start longest first (:func:`start_order`, by TYPICAL_WALL_S and the
+step), so case I (under a minute) follows on the first free worker and
+the study takes about as long as its longest case, not the longest plus the shortest. The pool is
 :class:`concurrent.futures.ProcessPoolExecutor` with *spawned* workers (no state of the parent's
 FMUs leaks into them); each worker runs :func:`orchestrator.run.run_case` exactly as the
 sequential loop does, so a case gives the same bit-identical time series either way.
@@ -37,6 +38,9 @@ from .errors import RunError
 from .interrupt import StopRequest
 from .run import RunSettings, run_case
 
+#: s, about what 5 ms of each of the paper's cases take at the default settings and models on two cores
+#: (the session-14 runs, docs/study.md); only to start the longest runs first. Other case names: 60 s
+TYPICAL_WALL_S = {"I": 41.0, "II": 736.0, "III": 886.0}
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _MASKS = hasattr(signal, "pthread_sigmask")
 
@@ -65,6 +69,19 @@ class Job:
     @property
     def name(self) -> str:
         return f"case {self.settings.progress_label or self.case.name}"
+
+    @property
+    def expected_wall_s(self) -> float:
+        """The case's typical wall time (TYPICAL_WALL_S) scaled by the number of steps (a half step: twice),
+        s; for ordering only."""
+        return TYPICAL_WALL_S.get(self.case.name, 60.0) * RunSettings.dt / self.settings.dt
+
+
+def start_order(jobs: list[Job]) -> list[int]:
+    """The indices of ``jobs`` in the order to start them: the longest expected first, equal ones as given
+    (longest-processing-time-first: with fewer workers than jobs the short ones fill in at the end
+    instead of holding back a long one)."""
+    return sorted(range(len(jobs)), key=lambda i: -jobs[i].expected_wall_s)
 
 
 def run_cases(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path,
@@ -107,7 +124,7 @@ def _side_by_side(jobs, structure_fmu, bearing_fmu, workers, on_finish, options)
     context = multiprocessing.get_context("spawn")
     lock = context.RLock()   # one terminal line per progress bar (tqdm's lock across processes)
     outcomes: list = [None] * len(jobs)
-    waiting = list(range(len(jobs)))
+    waiting = start_order(jobs)
     running: dict = {}
     interrupted = False
     with _ParentStop() as stop, ProcessPoolExecutor(workers, mp_context=context, initializer=_start_worker,

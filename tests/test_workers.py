@@ -13,12 +13,15 @@ import signal
 import subprocess
 import sys
 import time
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
 
+from orchestrator.cases import CASES
 from orchestrator.cli import main
-from orchestrator.workers import default_workers, run_cases
+from orchestrator.run import RunSettings
+from orchestrator.workers import TYPICAL_WALL_S, Job, default_workers, run_cases, start_order
 
 
 def _run(built_fmus, out: Path, *args) -> int:
@@ -50,6 +53,19 @@ def test_default_workers_one_per_core_at_most_one_per_case():
         run_cases([], Path("s.fmu"), Path("b.fmu"), None, Path("."), workers=0)
 
 
+def test_runs_start_longest_first_and_equal_ones_in_the_given_order():
+    """Longest-processing-time-first: the cases by their typical wall time, a half step counting twice
+    (the convergence study's variants); ties keep the order given."""
+    base = RunSettings()
+    half, tight = replace(base, dt=base.dt / 2), replace(base, coupling=replace(base.coupling, tolerance=1e-7))
+    jobs = [Job(CASES[name], s, Path(".")) for name in ("I", "II", "III") for s in (base, half, tight)]
+    order = [(jobs[i].case.name, jobs[i].settings.dt, jobs[i].settings.coupling.tolerance) for i in start_order(jobs)]
+    assert order == [("III", 5e-7, 1e-6), ("II", 5e-7, 1e-6), ("III", 1e-6, 1e-6), ("III", 1e-6, 1e-7),
+                     ("II", 1e-6, 1e-6), ("II", 1e-6, 1e-7), ("I", 5e-7, 1e-6), ("I", 1e-6, 1e-6),
+                     ("I", 1e-6, 1e-7)]
+    assert jobs[0].expected_wall_s == TYPICAL_WALL_S["I"]
+
+
 def test_bad_workers_gets_a_clear_error(capsys, tmp_path):
     assert main(["run", "--workers", "0", "--out", str(tmp_path)]) == 2
     assert "--workers 0: give a positive number" in capsys.readouterr().err
@@ -57,15 +73,16 @@ def test_bad_workers_gets_a_clear_error(capsys, tmp_path):
 
 @pytest.mark.skipif(not hasattr(signal, "SIGTERM") or os.name != "posix", reason="POSIX signals")
 def test_sigterm_to_the_parent_stops_the_running_cases_and_starts_no_other(built_fmus, tmp_path):
-    """``kill PID`` of the command: the two running cases stop after a step and keep their results
-    (status "interrupted"); the third, not started, leaves nothing; exit status 130."""
+    """``kill PID`` of the command: the two running cases (III and II, the longest start first) stop after
+    a step and keep their results (status "interrupted"); the third, not started, leaves nothing; exit
+    status 130."""
     out = tmp_path / "stop"
     cmd = [sys.executable, "-m", "orchestrator.cli", "run", "--structure", str(built_fmus["structure"]),
            "--bearing", str(built_fmus["linear"]), "--t-end", "0.5", "--workers", "2", "--out", str(out)]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     try:
         deadline = time.monotonic() + 120
-        while not ((out / "I").is_dir() and (out / "II").is_dir()) and time.monotonic() < deadline:
+        while not ((out / "III").is_dir() and (out / "II").is_dir()) and time.monotonic() < deadline:
             time.sleep(0.2)
         time.sleep(3.0)   # both well inside their 500 000 steps
         proc.send_signal(signal.SIGTERM)
@@ -73,13 +90,13 @@ def test_sigterm_to_the_parent_stops_the_running_cases_and_starts_no_other(built
     finally:
         proc.kill()
     assert proc.returncode == 130, err
-    for case in ("I", "II"):
+    for case in ("III", "II"):
         summary = json.loads((out / case / "summary.json").read_text())
         assert summary["status"] == "interrupted" and 0 < summary["t_reached_s"] < 0.5
         rows = (out / case / "timeseries.csv").read_text().splitlines()
         assert len(rows) == summary["steps"] + 2   # header, t = 0 and every step taken
-    assert not (out / "III").exists()
-    assert "case III: not started" in err
+    assert not (out / "I").exists()
+    assert "case I: not started" in err
 
 
 def _report_signals(queue, run_initializer: bool) -> None:
