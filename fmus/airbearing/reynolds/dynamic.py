@@ -760,16 +760,14 @@ class TransientBearing:
         att = Attitude.from_array(jac.attitude)
         Hf, Hc, _ = b.spacing_fields(att)
         term = TimeTerm(b.sigma, jac.alpha, np.zeros(b.shape))
-        _, J = b.residual_jacobian(jac.P, Hf, Hc, term)
+        _, J, dJdH = b.residual_jacobian(jac.P, Hf, Hc, term, spacing_derivative=True)
         lu = b.factorize(J)
-        dJdH = b.residual_spacing_derivative(jac.P, Hf)
         face_sens, cell_sens = b.film_sensitivities(att)
-        n_all = jac.P.size
-        S = np.zeros((3, n_all))
-        for k in range(3):
-            dR = (b.divergence(dJdH * face_sens[k]).ravel()
-                  + b.sigma * jac.alpha * b.area_nd.ravel() * jac.P * cell_sens[k].ravel())
-            S[k, self._mask] = lu.solve(-dR[self._mask])
+        dR = np.stack([(b.divergence(dJdH * face_sens[k]).ravel()
+                        + b.sigma * jac.alpha * b.area_nd.ravel() * jac.P * cell_sens[k].ravel())[self._mask]
+                       for k in range(3)], axis=1)
+        S = np.zeros((3, jac.P.size))
+        S[:, self._mask] = lu.solve(-dR).T    # the three back-substitutions in one call
         self._lus[jac.key] = (lu, S)
         while len(self._lus) > self._cache_size:
             self._lus.popitem(last=False)
@@ -811,9 +809,8 @@ class TransientBearing:
         att = Attitude.from_array(state.attitude)
         Hf, Hc, _ = b.spacing_fields(att)
         P = state.P
-        _, J = b.residual_jacobian(P, Hf, Hc)
+        _, J, dJdH = b.residual_jacobian(P, Hf, Hc, spacing_derivative=True)
         lu = b.factorize(J)
-        dJdH = b.residual_spacing_derivative(P, Hf)
         face_sens, cell_sens = b.film_sensitivities(att)
         n_all = P.size
         K = np.empty((3, 3))

@@ -67,6 +67,11 @@ class OrderedLU:
         return x
 
 
+#: SuperLU's supernode panel width (its default is 10): 4 factorizes the Jacobian of the FMU's 101 x 81 grid
+#: in about 18 % less time (161 x 133: 11 %, 201 x 161: 3 %), the same fill (docs/study.md, session 15)
+PANEL_SIZE = 4
+
+
 class _FillOrder:
     """The minimum-degree order of one CSC pattern and the map of its entries into the permuted matrix."""
 
@@ -84,7 +89,8 @@ class _FillOrder:
         if not (np.array_equal(J.indptr, self.indptr) and np.array_equal(J.indices, self.indices)):
             raise ValueError("factorize: the matrix does not have the grid's Jacobian pattern")
         Jp = sp.csc_matrix((J.data[self._take], self._p_indices, self._p_indptr), shape=J.shape)
-        return OrderedLU(spla.splu(Jp, permc_spec="NATURAL", options={"SymmetricMode": True}), self.order)
+        return OrderedLU(spla.splu(Jp, permc_spec="NATURAL", options={"SymmetricMode": True}, panel_size=PANEL_SIZE),
+                         self.order)
 
 
 class ConvergenceError(RuntimeError):
@@ -284,7 +290,7 @@ class AirBearing:
         self.unknown[1:-1, 1:-1] = True
 
     def _build_pattern(self) -> None:
-        """CSC pattern of the interior Jacobian and the scatter slots of face entries."""
+        """CSC pattern of the interior Jacobian and the sparse map that sums the face entries into its values."""
         nx, ny = self.shape
         n_all = nx * ny
         number = -np.ones(n_all, int)
@@ -299,14 +305,19 @@ class AirBearing:
         valid = (rows >= 0) & (cols >= 0)
         n = self.n_unknowns
         keys = np.where(valid, cols * n + rows, -1)  # column-major: CSC order
-        uniq, inverse = np.unique(keys[valid], return_inverse=True)
-        self._slot = np.full(keys.shape, -1)
-        self._slot[valid] = inverse
-        self._valid = valid
-        self._nnz = len(uniq)
+        uniq, slot = np.unique(keys[valid], return_inverse=True)
         self._indices = (uniq % n).astype(np.int32)
         counts = np.bincount((uniq // n).astype(int), minlength=n)
         self._indptr = np.concatenate([[0], np.cumsum(counts)]).astype(np.int32)
+        # entry k of (jaa, jab, -jaa, -jab, diag) adds to the CSC value slot[k]: as one sparse map of
+        # u = (jaa, jab, diag), a row per slot holding its entries in the order of k, so _assembly @ u sums
+        # every slot in the same order (the same floating-point additions) as a scatter-add of the entries
+        m = f.a.size
+        column = np.concatenate([np.arange(2 * m), np.arange(2 * m), 2 * m + np.arange(n)])[valid]
+        sign = np.concatenate([np.ones(2 * m), -np.ones(2 * m), np.ones(n)])[valid]
+        order = np.argsort(slot, kind="stable")
+        starts = np.concatenate([[0], np.cumsum(np.bincount(slot, minlength=len(uniq)))])
+        self._assembly = sp.csr_matrix((sign[order], column[order], starts), shape=(len(uniq), 2 * m + n))
         self._ordering = None   # the LU's fill-reducing order of this pattern, made by the first factorize
 
     def factorize(self, J: sp.csc_matrix) -> "OrderedLU":
@@ -392,8 +403,10 @@ class AirBearing:
 
     # ------------------------------------------------------------------ residual
     def residual_jacobian(self, P: np.ndarray, H_face, H_cell: np.ndarray,
-                          time_term: TimeTerm | None = None, jacobian: bool = True):
-        """Residual on the unknown nodes and the CSC Jacobian dR/dP there (P over all nodes, flat).
+                          time_term: TimeTerm | None = None, jacobian: bool = True, spacing_derivative: bool = False):
+        """Residual on the unknown nodes and the CSC Jacobian dR/dP there (P over all nodes, flat); with
+        ``spacing_derivative`` also dJ/dH at every half-face (residual_spacing_derivative) from the same
+        flow-factor and scheme evaluations: (R, J, dJ/dH).
 
         ``H_face`` is the half-face spacing, or its FaceFilm (face_film) when several residuals share
         one spacing. The fluxes are those of the module docstring; without the Jacobian and with a
@@ -444,10 +457,15 @@ class AirBearing:
         diag = np.zeros(self.n_unknowns)
         if time_term is not None:
             diag = time_term.sigma * time_term.alpha * (self.area_nd * H_cell.reshape(self.shape))[self.unknown]
-        vals = np.concatenate([jaa, jab, -jaa, -jab, diag])
-        data = np.bincount(self._slot[self._valid], weights=vals[self._valid], minlength=self._nnz)
+        data = self._assembly @ np.concatenate([jaa, jab, diag])
         Jm = sp.csc_matrix((data, self._indices, self._indptr), shape=(self.n_unknowns, self.n_unknowns))
-        return R, Jm
+        if not spacing_derivative:
+            return R, Jm
+        # dJ/dH = Lambda w P_a + (P_a - P_b) dT/dH, T = Gamma A(|F| / Gamma) + max(-F, 0), F = Lambda w H,
+        # Gamma = Q(D_0 P_f H) P_f H^3 w/d
+        dD_dH = pf * (3.0 * film.H**2 * Q + H3 * dQ * self.D0 * pf) * f.w_over_d
+        dT_dH = dT_dD * dD_dH + dA * np.sign(film.F) * f.lam_w - f.lam_w * (film.F < 0)
+        return R, Jm, f.lam_w * pa + diff * dT_dH
 
     # ------------------------------------------------------------------ Newton
     def solve(self, attitude: Attitude, P0: np.ndarray | None = None, time_term: TimeTerm | None = None,
@@ -508,18 +526,7 @@ class AirBearing:
 
     def residual_spacing_derivative(self, P: np.ndarray, H_face: np.ndarray) -> np.ndarray:
         """dJ/dH at every half-face (analytic), for J the face outflow at pressure P (flat, all nodes)."""
-        f = self.faces
-        pa, pb = P[f.a], P[f.b]
-        pf = 0.5 * (pa + pb)
-        H = H_face
-        Q, dQ = self.flow_factor(self.D0 * pf * H)
-        Dc = Q * pf * H**3 * f.w_over_d
-        F = f.lam_w * H
-        xpe = np.abs(F) / Dc
-        A, dA = self._A(xpe)
-        dD_dH = pf * (3.0 * H**2 * Q + H**3 * dQ * self.D0 * pf) * f.w_over_d
-        dT_dH = (A - xpe * dA) * dD_dH + dA * np.sign(F) * f.lam_w - f.lam_w * (F < 0)
-        return f.lam_w * pa + (pa - pb) * dT_dH
+        return self.residual_jacobian(P, H_face, None, spacing_derivative=True)[2]
 
     def attitude_sensitivity(self, solution: PressureSolution) -> tuple[np.ndarray, np.ndarray]:
         """dP/d(h, pitch, roll) (3, nx, ny; per m, rad, rad) and d(F, Mp, Mr)/d(h, pitch, roll) (3x3).
