@@ -348,11 +348,14 @@ def test_continuous_fukui_kaneko_removes_the_jumps_and_stays_within_the_fit():
 
 
 def test_fast_flow_rate_and_loads_equal_their_direct_forms(flying):
-    """The residual's one-pass continuous Fukui-Kaneko rate q(D) (dynamic._continuous_fk_rate_value) against the
-    piece-by-piece form with masks (_continuous_fk_rate): bit-identical on every piece, blend and boundary, and
-    6 q / D is the model's Q; TransientBearing.loads' air part against loads.integrate of the gauge pressure."""
+    """The residual's one-pass continuous Fukui-Kaneko rate q(D) (dynamic._continuous_fk_rate_value) and the
+    Jacobian's rate and slope (dynamic._continuous_fk_rate_and_slope) against the piece-by-piece form with masks
+    (_continuous_fk_rate): bit-identical on every piece, blend and boundary, and 6 q / D is the model's Q; the
+    exponential scheme's unmasked A and A' against its masked form (bit-identical); TransientBearing.loads' air
+    part against loads.integrate of the gauge pressure."""
     from fmus.airbearing.reynolds import dynamic
     from fmus.airbearing.reynolds.loads import integrate
+    from fmus.airbearing.reynolds.reynolds import _scheme_exponential
 
     blend_ends = np.array([dynamic._BLEND_LO, dynamic._BLEND_HI])
     D = np.concatenate([np.geomspace(1e-4, 100, 200001), [5.0, 0.15, 0.01], 5.0 * blend_ends, 0.15 * blend_ends])
@@ -362,6 +365,13 @@ def test_fast_flow_rate_and_loads_equal_their_direct_forms(flying):
     for part in (D > 6, (D > 0.15 * dynamic._BLEND_LO) & (D < 0.3)):   # the top piece only; no D below the blend
         assert np.array_equal(flow.rate(D[part]), dynamic._continuous_fk_rate(D[part], False)[0])
     assert np.allclose(6 * q / D, flow(D)[0], rtol=1e-15, atol=0)
+    slow = dynamic._continuous_fk_rate(D, True)
+    for part in (slice(None), D > 6):
+        fast = dynamic._continuous_fk_rate_and_slope(D[part])
+        assert all(np.array_equal(f, s[part]) for f, s in zip(fast, slow))
+    x = np.concatenate([np.geomspace(1e-5, 700.0, 100001), [1e-5, 700.0]])
+    masked = _scheme_exponential(np.concatenate([x, [0.0]]), True)    # x = 0 takes the masked form
+    assert all(np.array_equal(f, m[:-1]) for f, m in zip(_scheme_exponential(x, True), masked))
     tb, eq = flying
     b = tb.bearing
     state = tb.advance(tb.start(eq.attitude, eq.P), Attitude.from_array(eq.attitude.as_array() + [-1e-9, 2e-6, 0]), 1e-6)

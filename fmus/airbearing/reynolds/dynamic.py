@@ -230,6 +230,30 @@ def _continuous_fk_rate_value(D):
     return q
 
 
+def _continuous_fk_rate_and_slope(D):
+    """(q, dq/dD) of _continuous_fk_rate, the top piece (D > 5, most faces of a flying film) evaluated in
+    place on every face and the faces below its blend by _continuous_fk_rate: the same floating-point
+    operations per face, so the same values."""
+    D = np.asarray(D, float)
+    r = 1.0 / D
+    a, b, c, e = _FK_TOP
+    q = a * D                # a D + b + r (c + e r)
+    q += b
+    t = e * r
+    t += c
+    t *= r
+    q += t
+    dq = 2.0 * e * r         # a - r r (c + 2 e r)
+    dq += c
+    t = r * r
+    t *= dq
+    dq = a - t
+    below = np.flatnonzero(D < _FK_TOP_BOUND * _BLEND_HI)
+    if below.size:
+        q[below], dq[below] = _continuous_fk_rate(D[below], True)
+    return q, dq
+
+
 def _continuous_fukui_kaneko(D, derivative=True):
     """Fukui-Kaneko Q = 6 q / D with q of _continuous_fk_rate (the fit's jumps blended out), and dQ/dD.
 
@@ -237,7 +261,7 @@ def _continuous_fukui_kaneko(D, derivative=True):
     coupled shock runs), so the transient bearing uses this form. Returns (Q, dQ/dD), dQ/dD None
     unless ``derivative``.
     """
-    q, dq = _continuous_fk_rate(D, derivative)
+    q, dq = _continuous_fk_rate_and_slope(D) if derivative else _continuous_fk_rate(D, False)
     Q = 6.0 * q / D
     return Q, (6.0 * dq / D - Q / D if derivative else None)
 

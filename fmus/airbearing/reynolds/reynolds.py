@@ -102,7 +102,12 @@ class SchemeError(ValueError):
 
 
 def _scheme_exponential(x, derivative=True):
-    """A(x) = x/(e^x - 1) and A'(x) (None unless ``derivative``), x >= 0."""
+    """A(x) = x/(e^x - 1) and A'(x) (None unless ``derivative``), x >= 0; without the masks when every x lies
+    in [1e-5, 700] (the usual case: the same operations on each x, so the same values)."""
+    if derivative and x.size and x.min() >= 1e-5 and x.max() <= 700.0:
+        em1 = np.expm1(x)
+        a = x / em1
+        return a, a * (1.0 / x - 1.0 - 1.0 / em1)
     xs = np.minimum(x, 700.0)
     small = xs < 1e-5
     em1 = np.expm1(np.where(small, 1.0, xs))
