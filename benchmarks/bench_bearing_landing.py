@@ -101,12 +101,12 @@ def instrument(tb: TransientBearing) -> _Counts:
         counts.factorizations += 1
         return _CountedLU(factorize(bearing, J), counts)
 
-    def counted_residual_jacobian(P, H_face, H_cell, time_term=None, jacobian=True):
+    def counted_residual_jacobian(P, H_face, H_cell, time_term=None, jacobian=True, spacing_derivative=False):
         if jacobian:
             counts.jacobians += 1
         else:
             counts.residuals += 1
-        return residual_jacobian(bearing, P, H_face, H_cell, time_term, jacobian)
+        return residual_jacobian(bearing, P, H_face, H_cell, time_term, jacobian, spacing_derivative)
 
     bearing.factorize, bearing.residual_jacobian = counted_factorize, counted_residual_jacobian
     return counts
