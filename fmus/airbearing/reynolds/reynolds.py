@@ -419,6 +419,8 @@ class AirBearing:
         Q P_f H^3 w/d to rounding. The net outflow of each node is summed by slices of the half-face
         layout (divergence), not by scatters.
         """
+        if spacing_derivative and not jacobian:
+            raise ValueError("residual_jacobian: spacing_derivative needs jacobian=True (they share its evaluations)")
         f = self.faces
         film = H_face if isinstance(H_face, FaceFilm) else self.face_film(H_face)
         pa, pb = P.take(f.a), P.take(f.b)
