@@ -418,3 +418,25 @@ def test_static_solution_balances_load_and_torques():
     assert target[1] == pytest.approx(GRAM_LOAD * (design.length - design.load_point[0]) - tau_p)
     scale = np.array([GRAM_LOAD, GRAM_LOAD * design.length, GRAM_LOAD * design.width])
     assert np.all(np.abs(st.loads.as_array() - target) / scale < 1e-8)
+
+
+def test_spacing_derivative_from_the_jacobian_evaluation_matches_difference_quotients_of_the_residual():
+    """dJ/dH of residual_jacobian(..., spacing_derivative=True) for a uniform scaling of the face spacing,
+    H (1 + e), summed by the divergence, against central differences of the steady residual in e (steps 1e-3 and
+    1e-4: within 1e-7 of the change, the error falling as the step squared, so the derivative is exact); without
+    the Jacobian the option is refused."""
+    b = AirBearing(load_design(), OperatingConditions(), grid=(41, 33))
+    att = Attitude(12e-9, 110e-6, -3e-6)
+    Hf, Hc, _ = b.spacing_fields(att)
+    P = b.solve(att).P.ravel()
+    _, _, dJdH = b.residual_jacobian(P, Hf, Hc, spacing_derivative=True)
+    dR = b.divergence(dJdH * Hf).ravel()[b.unknown.ravel()]     # d/de of R(H (1 + e)) at e = 0
+    errors = []
+    for eps in (1e-3, 1e-4):
+        Rp, _ = b.residual_jacobian(P, Hf * (1 + eps), Hc, jacobian=False)
+        Rm, _ = b.residual_jacobian(P, Hf * (1 - eps), Hc, jacobian=False)
+        fd = (Rp - Rm) / (2 * eps)
+        errors.append(np.max(np.abs(dR - fd)) / np.max(np.abs(fd)))
+    assert errors[1] <= 1e-7 and errors[1] <= 0.05 * errors[0]
+    with pytest.raises(ValueError, match="spacing_derivative needs jacobian=True"):
+        b.residual_jacobian(P, Hf, Hc, jacobian=False, spacing_derivative=True)
