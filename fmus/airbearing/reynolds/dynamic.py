@@ -199,18 +199,25 @@ _FK_TOP, _FK_MID, _FK_LOW = FUKUI_KANEKO_FIT[0][1], FUKUI_KANEKO_FIT[1][1], FUKU
 _FK_TOP_BOUND, _FK_MID_BOUND = FUKUI_KANEKO_FIT[0][0], FUKUI_KANEKO_FIT[1][0]
 
 
-def _continuous_fk_rate_value(D):
-    """q(D) of _continuous_fk_rate alone, piece by piece on the faces each piece needs (most faces of a
-    flying film lie on the top piece, D > 5): the same floating-point operations per face, so the same values."""
-    D = np.asarray(D, float)
+def _fk_top_rate(D: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(1/D, q) of the fit's top piece (D > 5) on every face: q = a D + b + r (c + e r), r = 1/D, evaluated in
+    place in poiseuille_flow_rate's order (the same floating-point operations, so the same values)."""
     r = 1.0 / D
     a, b, c, e = _FK_TOP
-    q = a * D                # a D + b + r (c + e r), evaluated in place in the same order
+    q = a * D
     q += b
     t = e * r
     t += c
     t *= r
     q += t
+    return r, q
+
+
+def _continuous_fk_rate_value(D):
+    """q(D) of _continuous_fk_rate alone, piece by piece on the faces each piece needs (most faces of a
+    flying film lie on the top piece, D > 5): the same floating-point operations per face, so the same values."""
+    D = np.asarray(D, float)
+    r, q = _fk_top_rate(D)
     below = np.flatnonzero(D < _FK_TOP_BOUND * _BLEND_HI)
     if below.size:
         d, rb = D[below], r[below]
@@ -235,14 +242,8 @@ def _continuous_fk_rate_and_slope(D):
     place on every face and the faces below its blend by _continuous_fk_rate: the same floating-point
     operations per face, so the same values."""
     D = np.asarray(D, float)
-    r = 1.0 / D
-    a, b, c, e = _FK_TOP
-    q = a * D                # a D + b + r (c + e r)
-    q += b
-    t = e * r
-    t += c
-    t *= r
-    q += t
+    r, q = _fk_top_rate(D)
+    a, _, c, e = _FK_TOP
     dq = 2.0 * e * r         # a - r r (c + 2 e r)
     dq += c
     t = r * r

@@ -101,10 +101,15 @@ class SchemeError(ValueError):
     """Unknown convection scheme name."""
 
 
+def _unmasked(x) -> bool:
+    """Every x in [1e-5, 700] (the usual case): the exponential scheme needs neither its small-x series nor
+    its overflow cap, and the same operations on each x without the masks give the same values."""
+    return bool(x.size) and x.min() >= 1e-5 and x.max() <= 700.0
+
+
 def _scheme_exponential(x, derivative=True):
-    """A(x) = x/(e^x - 1) and A'(x) (None unless ``derivative``), x >= 0; without the masks when every x lies
-    in [1e-5, 700] (the usual case: the same operations on each x, so the same values)."""
-    if derivative and x.size and x.min() >= 1e-5 and x.max() <= 700.0:
+    """A(x) = x/(e^x - 1) and A'(x) (None unless ``derivative``), x >= 0; without the masks when _unmasked."""
+    if derivative and _unmasked(x):
         em1 = np.expm1(x)
         a = x / em1
         return a, a * (1.0 / x - 1.0 - 1.0 / em1)
@@ -119,8 +124,8 @@ def _scheme_exponential(x, derivative=True):
 
 
 def _scheme_exponential_value(x):
-    """A(x) = x/(e^x - 1) alone: one expm1 and one division when every x lies in [1e-5, 700] (the usual case)."""
-    if x.size and x.min() >= 1e-5 and x.max() <= 700.0:
+    """A(x) = x/(e^x - 1) alone: one expm1 and one division when _unmasked (the usual case)."""
+    if _unmasked(x):
         return x / np.expm1(x)
     return _scheme_exponential(x, False)[0]
 
