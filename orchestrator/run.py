@@ -5,6 +5,12 @@ series computed so far and a summary.json whose ``status`` says what happened; t
 is raised again for the command line to report. Ctrl-C stops between two steps (and writes a
 checkpoint when the run keeps them; orchestrator/interrupt.py); without a terminal, a line every
 minute reports the run's progress (orchestrator/progress.py).
+
+BLAS runs on one thread during a run (threadpoolctl, whatever OPENBLAS_NUM_THREADS the caller's
+process started with): the FMUs' dense and sparse solves are far too small to gain from threads, and
+two runs side by side on a 2-core machine, each with a BLAS pool of 2 spinning threads, took 3.7x
+as long as with one (docs/interoperability.md). One thread also makes a run's rounding, and so its
+trajectory, the same from the command line and from a script.
 """
 from __future__ import annotations
 
@@ -14,6 +20,8 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
+from threadpoolctl import threadpool_limits
+
 from .cases import Case
 from .contract import require
 from .coupling import RAMP_FORCES, CoupledSystem, CouplingSettings
@@ -75,7 +83,8 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     folder.mkdir(parents=True, exist_ok=True)
     started = time.perf_counter()
     n_steps = int(round(settings.t_end / settings.dt))
-    with Fmu(structure_fmu, "structure") as structure, Fmu(bearing_fmu, "bearing") as bearing:
+    with Fmu(structure_fmu, "structure") as structure, Fmu(bearing_fmu, "bearing") as bearing, \
+            threadpool_limits(limits=1, user_api="blas"):   # after the FMUs loaded every BLAS they use
         ramp = RampContact(case.ramp, settings.ramp_stiffness, settings.ramp_clearance)
         system = CoupledSystem(structure, bearing, ramp, settings.coupling)
         try:

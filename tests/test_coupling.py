@@ -113,6 +113,27 @@ def test_iterations_are_recorded_and_states_freed(built_fmus, tmp_path):
     assert summary["coupling"]["mean_iterations"] == pytest.approx(np.mean(got["coupling.iterations"][1:]))
 
 
+def test_a_run_steps_on_one_blas_thread_and_gives_the_callers_back(built_fmus, tmp_path, monkeypatch):
+    """Two runs side by side, each with a pool of two spinning BLAS threads, took 3.7x as long as with one
+    (orchestrator/run.py): a run limits every loaded BLAS to one thread while it steps, whatever the caller
+    set, and restores the caller's setting after it."""
+    from threadpoolctl import threadpool_info, threadpool_limits
+
+    from orchestrator import coupling
+
+    seen = []
+    step = coupling.CoupledSystem.step
+    monkeypatch.setattr(coupling.CoupledSystem, "step", lambda self, t, h: (
+        seen.append({lib["filepath"]: lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"}),
+        step(self, t, h))[1])
+    with threadpool_limits(limits=2, user_api="blas"):
+        cosim(built_fmus, tmp_path, 1e-6, 2e-5, mode="strong", tolerance=1e-8)
+        after = {lib["filepath"]: lib["num_threads"] for lib in threadpool_info() if lib["user_api"] == "blas"}
+    assert len(seen) == 20 and seen[0], "every step records the BLAS libraries it runs with"
+    assert all(n == 1 for during in seen for n in during.values())
+    assert set(after.values()) == {2}, "the caller's two threads are back after the run"
+
+
 def test_non_convergence_stops_with_a_clear_error_and_keeps_results(built_fmus, tmp_path):
     settings = RunSettings(t_end=2e-4, dt=1e-6, progress=False,
                            coupling=CouplingSettings(mode="strong", tolerance=1e-14, max_iterations=2,
