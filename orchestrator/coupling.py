@@ -54,7 +54,8 @@ the step before says little about the next.
 
 **Step memory.** A step that does not converge is redone as two half steps, recursively (down to
 h/256). The steps of a landing need such halvings one after the other, and each would first fail
-again at h, h/2, ... (two lost passes per level) and pay for bearing passes over the long steps.
+again at h, h/2, ... (two lost passes per level, one when the first pass's load is beyond
+``lost_load`` preloads: out of reach) and pay for bearing passes over the long steps.
 So a communication step starts split into 2^d equal sub-steps, d one less than the most halvings
 an accepted sub-step of the step before needed: the sub-steps grow back by 2 per step after an
 impact. Failed attempts leave no trace in the master, so where the steps need the same halvings
@@ -105,6 +106,7 @@ class CouplingSettings:
     max_halvings: int = 8             # a step that does not converge is retried as two half steps, this deep
     stall_window: int = 8             # halve early when the best residual has not improved over this many passes
     lost_passes: int = 2              # halve at once when this many first passes all leave a residual above LOST
+    lost_load: float = 1e5            # halve after one pass whose bearing load exceeds this many preloads (inf: never)
     chord_above: float = 1e-2         # first residual above which a step iterates by the model chord (inf: never)
     chord_rate: float = 0.5           # a chord contracting the misfit slower than this twice in a row gives up
     chord_rest: int = 20              # accepted (sub-)steps the chord sits out after it gave up on one
@@ -126,6 +128,8 @@ class CouplingSettings:
             raise ValueError(f"stall_window {self.stall_window!r} must be at least 2 passes")
         if self.lost_passes < 2:
             raise ValueError(f"lost_passes {self.lost_passes!r} must be at least 2 passes")
+        if not self.lost_load > 0.0:
+            raise ValueError(f"lost_load {self.lost_load!r} must be positive (inf: never after one pass)")
         if not self.chord_above > 0.0:
             raise ValueError(f"chord_above {self.chord_above!r} must be positive (inf: no model chord)")
         if not 0.0 < self.chord_rate < 1.0:
@@ -357,6 +361,14 @@ class CoupledSystem:
                 return StepReport(k, residual), x
             attitude_prev = attitude
             residuals.append(residual)
+            if can_halve and k == 1 and residual > LOST:
+                # a first pass whose load is 1e5 preloads (2.45 kN) is out of reach, not merely far: the passes after
+                # it go wilder (docs/coupling.md, "Step halving"), so the step is halved without them
+                load = float(np.max(np.abs(hx[:3]) / self._x_scale[:3]))
+                if load > self.settings.lost_load:
+                    raise CouplingError(
+                        f"strong coupling lost at t = {t + h:.9g} s (step {h:.3g} s): the first pass's bearing load "
+                        f"is {load:.3g} times the preload (lost_load {self.settings.lost_load:g})", "lost")
             slow = slow + 1 if misfit > self.settings.chord_rate * misfit_prev else 0
             misfit_prev = misfit
             if misfit < best[0]:
