@@ -46,9 +46,14 @@ from orchestrator.results import read_csv
 
 
 def _value(text: str):
+    """A NAME=VALUE value: JSON (numbers, true/false, Infinity), a float Python reads (inf, 1e5), else the text."""
     try:
         return json.loads(text)
     except json.JSONDecodeError:
+        pass
+    try:
+        return float(text)
+    except ValueError:
         return text
 
 
