@@ -58,8 +58,10 @@ again at h, h/2, ... (two lost passes per level, one when the first pass's load 
 ``lost_load`` preloads: out of reach) and pay for bearing passes over the long steps.
 So a communication step starts split into 2^d equal sub-steps, d one less than the most halvings
 an accepted sub-step of the step before needed: the sub-steps grow back by 2 per step after an
-impact. Failed attempts leave no trace in the master, so where the steps need the same halvings
-the accepted sub-steps, and the results, are those without it (``step_memory = False``).
+impact. Failed attempts leave one trace in the master: a model chord that gave up in one sits out
+the next ``chord_rest`` sub-steps. So where the steps need the same halvings and no chord gives up
+in a failed attempt, the accepted sub-steps, and the results, are those without it
+(``step_memory = False``).
 """
 from __future__ import annotations
 
