@@ -5,6 +5,12 @@ disk-ramp and no head-disk contact; Case II 453 um with the base making up more 
 clearance above 300 nm then down to zero (minor head-disk contacts); Case III the ramp cuts the
 disk displacement amplitude by about 30 %, disk-ramp contact from about 1.2 ms, lift-off with the
 clearance up to about 6 um, then big head-disk contacts.
+
+The paper's "more than 70 %" is the difference the base makes between its two cases, relative to
+the flexible one: (453 - 127) / 453 = 72 % (its section 3.1: "This difference is caused by the base
+displacement"). The report forms the same share from our cases I and II; the base's own
+displacement under the spindle over the disk's (Fig. 7 against Fig. 6, which the paper plots but
+does not quote) is listed beside it without a verdict.
 """
 from __future__ import annotations
 
@@ -62,9 +68,14 @@ def comparison_rows(summaries: dict[str, dict]) -> list[tuple[str, str, str, str
         rows.append((name, "max disk displacement", _um(disk), _um(paper.get("max_disk_displacement_m")),
                      _within(disk, paper.get("max_disk_displacement_m"))))
         if "base_share_min" in paper:
-            share = s["base_displacement_spindle_max_m"] / disk if disk else 0.0
-            rows.append((name, "base share of the disk displacement", f"{share * 100:.0f} %", "> 70 %",
-                         "✓" if share > paper["base_share_min"] else "✗"))
+            rigid = summaries.get("I", {}).get("max_disk_displacement_m")
+            if rigid is not None and disk:
+                share = 1.0 - rigid / disk
+                rows.append((name, "base share of the disk displacement, (II - I) / II", f"{share * 100:.0f} %",
+                             "> 70 %", "✓" if share > paper["base_share_min"] else "✗"))
+            spindle = s["base_displacement_spindle_max_m"] / disk if disk else 0.0
+            rows.append((name, "base at the spindle / disk displacement (peaks)", f"{spindle * 100:.0f} %",
+                         "– (Figs. 6, 7)", ""))
         if "disk_displacement_reduction" in paper and summaries.get("II", {}).get("max_disk_displacement_m"):
             cut = 1.0 - disk / summaries["II"]["max_disk_displacement_m"]
             rows.append((name, "disk displacement cut by the ramp (vs II)", f"{cut * 100:.0f} %", "≈ 30 %",

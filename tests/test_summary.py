@@ -62,6 +62,24 @@ def test_the_report_compares_the_peaks_up_to_the_warning_with_the_paper():
     assert ("I", "values below taken up to") not in rows_ok and rows_ok[("I", "max disk displacement")] == "2500 µm"
 
 
+def test_the_base_share_is_the_papers_difference_of_cases_i_and_ii():
+    """The paper's "base > 70 %" is (453 - 127) / 453 um, its cases II and I (section 3.1): the report
+    forms it from our I and II (2500 against 600 um here: 76 %, a pass), and lists the base under the
+    spindle over the disk displacement (1000 of 2500 um, 40 %) without a verdict: the paper quotes no value."""
+    from orchestrator.report import comparison_rows
+
+    flexible = _summary(np.zeros(6)) | {"base_displacement_spindle_max_m": 1e-3}
+    rigid = _summary(np.zeros(6)) | {"max_disk_displacement_m": 6e-4}
+    rows = {(c, q): (o, p, v) for c, q, o, p, v in comparison_rows({"I": rigid, "II": flexible})}
+    assert rows[("II", "base share of the disk displacement, (II - I) / II")] == ("76 %", "> 70 %", "✓")
+    assert rows[("II", "base at the spindle / disk displacement (peaks)")] == ("40 %", "– (Figs. 6, 7)", "")
+    stiff = rigid | {"max_disk_displacement_m": 1e-3}   # the base adds 60 % to the rigid drive's 1000 um
+    rows = {(c, q): v for c, q, _, _, v in comparison_rows({"I": stiff, "II": flexible})}
+    assert rows[("II", "base share of the disk displacement, (II - I) / II")] == "✗"
+    alone = {q for c, q, *_ in comparison_rows({"II": flexible})}   # without case I the share is not formed
+    assert "base share of the disk displacement, (II - I) / II" not in alone
+
+
 def test_contact_events_are_the_runs_of_steps_that_add_impulse(tmp_path):
     """Steps 2-3 add 1 and 2 uN s, step 6 (a contact inside its sub-steps: zero force at both ends) 0.5,
     steps 8-9 0.25 each: three events with their starts, ends, impulses and sampled peaks."""
