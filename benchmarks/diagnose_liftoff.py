@@ -354,8 +354,8 @@ WHAT_IF = {
     "default drive (modal, validation)": {},
     "arm 0.8 mm instead of 0.5 mm": {"arm_thickness": 0.8e-3},
     "hinge 40 um instead of 30 um (stiffer suspension)": {"hinge_thickness": 40e-6},
-    "load beam 30 um instead of 51 um (lighter suspension)": {"loadbeam_thickness": 30e-6},
-    "arm 0.8 mm + load beam 30 um": {"arm_thickness": 0.8e-3, "loadbeam_thickness": 30e-6},
+    "load beam 51 um instead of 30 um (heavier suspension, the default until session 18)": {"loadbeam_thickness": 51e-6},
+    "arm 0.8 mm + load beam 51 um": {"arm_thickness": 0.8e-3, "loadbeam_thickness": 51e-6},
 }
 
 

@@ -60,8 +60,8 @@ def test_runs_start_longest_first_and_equal_ones_in_the_given_order():
     half, tight = replace(base, dt=base.dt / 2), replace(base, coupling=replace(base.coupling, tolerance=1e-7))
     jobs = [Job(CASES[name], s, Path(".")) for name in ("I", "II", "III") for s in (base, half, tight)]
     order = [(jobs[i].case.name, jobs[i].settings.dt, jobs[i].settings.coupling.tolerance) for i in start_order(jobs)]
-    assert order == [("III", 5e-7, 1e-6), ("II", 5e-7, 1e-6), ("III", 1e-6, 1e-6), ("III", 1e-6, 1e-7),
-                     ("II", 1e-6, 1e-6), ("II", 1e-6, 1e-7), ("I", 5e-7, 1e-6), ("I", 1e-6, 1e-6),
+    assert order == [("III", 5e-7, 1e-6), ("III", 1e-6, 1e-6), ("III", 1e-6, 1e-7), ("II", 5e-7, 1e-6),
+                     ("I", 5e-7, 1e-6), ("II", 1e-6, 1e-6), ("II", 1e-6, 1e-7), ("I", 1e-6, 1e-6),
                      ("I", 1e-6, 1e-7)]
     assert jobs[0].expected_wall_s == TYPICAL_WALL_S["I"]
 

@@ -2,7 +2,9 @@
 
 Every default is a dimension or property of a real 5 mm-thick 2.5-inch single-disk drive, chosen
 from the form factor, the stack-up of the 5 mm height and typical component data; the reasoning
-for each value is in docs/structure.md ("Default parameters"). None is tuned to a result.
+for each value is in docs/structure.md ("Default parameters"). None is fitted to a result; one was
+chosen with the coupled results in view: the load beam's thickness, 30 um since session 18 (51 um
+before, a 3.5-inch-class value with no source either), docs/structure.md and docs/study.md.
 
 Planform coordinates: x along the drive's length, y across its width, origin at a corner of the
 base; z is the thickness axis (0 = outer bottom face of the base floor, toward the cover).
@@ -90,7 +92,8 @@ class DriveParameters:
     hinge_thickness: float = 30e-6
     hinge_leg_width: float = 0.8e-3
     loadbeam_length: float = 8.0e-3
-    loadbeam_thickness: float = 51e-6
+    #: a 2.5-inch mobile load beam; 51 um until session 18 lifted the slider 0.6-0.9 mm off at 400 G
+    loadbeam_thickness: float = 30e-6
     loadbeam_root_width: float = 3.2e-3
     loadbeam_tip_width: float = 1.0e-3
     rail_height: float = 0.2e-3
