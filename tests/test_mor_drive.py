@@ -55,6 +55,17 @@ def rigid_pair(tmp_path_factory):
     return fe.build_drive("rigid"), red
 
 
+def test_the_reduced_static_response_is_the_full_one_to_round_off(rigid_pair):
+    """The reduced K_r = V^T K V takes K V in extended precision (reduce.stiffness_projection): the
+    reduced static response is within 1e-10 of the full one refined in extended precision (6e-12
+    measured). With the double-precision product it was 8.4e-9 on this drive and 3.5e-8 on the
+    aluminium one with the 30 um load beam, beyond issue 5's 1e-8."""
+    from fmus.structure.mor.verify import static_error
+
+    full, red = rigid_pair
+    assert static_error(full, red)["error"] < 1e-10
+
+
 def test_rigid_drive_reduction_at_a_few_frequencies(rigid_pair):
     """Rigid-base drive, default reduction (200 kHz target): the issue's checks at 9 frequencies."""
     full, red = rigid_pair

@@ -50,6 +50,28 @@ NONPROPORTIONAL_RTOL = 1e-9
 #: dampers) are not added to the start block: the basis would grow by that many per block
 MAX_DAMPING_PATTERNS = 300
 
+#: columns of V per extended-precision product in stiffness_projection (n x 64 long doubles at a time)
+KV_BLOCK = 64
+
+
+def stiffness_projection(K, V: np.ndarray) -> np.ndarray:
+    """K_r = V^T K V with the product K V in extended precision (np.longdouble), 64 columns at a time.
+
+    The drive's K spans ~13 decades (rigid links and steel against the suspension's hinge), and the
+    double-precision K V loses the soft modes' share to cancellation: the reduced static response
+    Cq K_r^-1 B_r of the aluminium drive with the 30 um load beam was 3.5e-8 off the full one (issue
+    5 asks 1e-8; the full model's own plain LU solution is 1.9e-8 off), 2e-11 with this product
+    (rigid drive: 8.4e-9 and 6e-12). The growth loop keeps the double-precision K V for its size
+    rule's estimates, so the basis and the model sizes are those of the plain product. It holds a
+    long-double copy of K while it runs (16 bytes per nonzero and its index: about 0.4 GB at refine = 3).
+    """
+    K_ld = sp.csr_matrix(K).astype(np.longdouble)
+    Kr = np.empty((V.shape[1], V.shape[1]))
+    for j in range(0, V.shape[1], KV_BLOCK):
+        KV = (K_ld @ V[:, j:j + KV_BLOCK].astype(np.longdouble)).astype(float)
+        Kr[:, j:j + KV_BLOCK] = V.T @ KV
+    return Kr
+
 
 def rayleigh_coefficients_of(full) -> tuple[float, float] | None:
     """(alpha, beta) recorded in the model's info (top level or info["summary"]), or None."""
@@ -206,6 +228,7 @@ def reduce_model(full, f_target_hz: float = 200e3, expansion_hz=(0.0,), tol: flo
         H_prev = H
     bar.close()
 
+    Kr = stiffness_projection(K, krylov.V)
     sym = lambda A: 0.5 * (A + A.T)
     Kr, Cr, Mr = sym(Kr), sym(Cr), sym(Mr)
     for name, A in (("M", Mr), ("K", Kr)):
