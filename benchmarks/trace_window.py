@@ -17,11 +17,12 @@ initialization (``solver.*``) takes the new value; one it reads from its values 
 
 Writes DIR/trace.csv, one row per accepted (sub-)step: its start t and length h (s), the wall time since
 the previous accepted one (s, the attempts given up before it included), all passes made for it, the
-passes of the accepted attempt, and whether it ended in head-disk contact; DIR/passes.csv, one row per
-coupling pass: its attempt (a number), t and h (s), wall time (s), the bearing's minimum clearance (m)
+passes of the accepted attempt, whether it ended in head-disk contact and its contact force (N);
+DIR/passes.csv, one row per coupling pass: its attempt (a number), t and h (s), wall time (s), the bearing's minimum clearance (m)
 and contact force (N) at the pass's end, the bearing's sub-steps, factorizations and chord iterations
 in it, and how its attempt ended (converged, also when the step is then iterated again as an impact
-step; otherwise the coupling's reason for giving it up: lost, stalled, not converged, rejected; a pass an
+step or halved for a contact force it did not resolve; otherwise the coupling's reason for giving it up:
+lost, stalled, not converged, rejected; a pass an
 FMU refuses is not recorded); and DIR/trace.json: totals, the wall time in sub-steps that needed a halving, per sub-step
 length, per attempt outcome and per band of the passes' clearance, and the contact impulse of the
 window. Run two variants at a time on the two cores and compare them with each other only.
@@ -155,7 +156,8 @@ def trace(folder: Path, rows: list, passes: list, min_depth: int = 0, t_from: fl
     def traced_converge(system, t, h, s_state, b_state, can_halve):
         report = converge(system, t, h, s_state, b_state, can_halve)
         now = time.perf_counter()
-        rows.append([t, h, now - clock[0], system.passes, report.iterations, int(system.contact)])
+        rows.append([t, h, now - clock[0], system.passes, report.iterations, int(system.contact),
+                     system.contact_force])
         clock[0] = now
         return report
 
@@ -202,7 +204,7 @@ def pass_totals(passes: list) -> dict:
 
 def report(rows: list, start_passes: int, series: dict, t0: float) -> tuple[np.ndarray, dict]:
     """The trace.csv table and the trace.json totals of a window that started at t0 with ``start_passes``."""
-    t, h, wall, passes_total, accepted, contact = (np.array(c, float) for c in zip(*rows))
+    t, h, wall, passes_total, accepted, contact, force = (np.array(c, float) for c in zip(*rows))
     passes = np.diff(np.r_[start_passes, passes_total])
     lost = passes - accepted
     given_up = lost > 0
@@ -210,7 +212,7 @@ def report(rows: list, start_passes: int, series: dict, t0: float) -> tuple[np.n
     k0 = int(np.argmin(np.abs(series["time"] - t0)))
     per_h = {f"{value:.4g}": {"substeps": int(np.sum(h == value)), "wall_s": float(wall[h == value].sum()),
                               "passes": int(passes[h == value].sum())} for value in np.unique(h)[::-1]}
-    table = np.column_stack([t, h, wall, passes, accepted, contact])
+    table = np.column_stack([t, h, wall, passes, accepted, contact, force])
     return table, {
         "window_s": [float(t[0]), float(t[-1] + h[-1])],
         "wall_s": float(wall.sum()),
@@ -251,7 +253,8 @@ def main() -> None:
                    "min_depth": args.min_depth, "from_s": args.t_from, "status": summary["status"]})
     with open(args.out / "trace.csv", "w", newline="") as f:
         writer = csv.writer(f)
-        writer.writerow(["t [s]", "h [s]", "wall [s]", "passes [1]", "accepted passes [1]", "contact [1]"])
+        writer.writerow(["t [s]", "h [s]", "wall [s]", "passes [1]", "accepted passes [1]", "contact [1]",
+                         "contact force [N]"])
         writer.writerows(table.tolist())
     with open(args.out / "passes.csv", "w", newline="") as f:
         writer = csv.writer(f)

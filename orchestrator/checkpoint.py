@@ -64,7 +64,9 @@ class Checkpoints:
                        "halved_steps": system.halved_steps,
                        "chord_steps": system.chord_steps, "chord_rest": system.chord_rest,
                        "passes": system.passes, "start_depth": system.start_depth,
-                       "contact_force": system.contact_force, "contact_impulse": system.contact_impulse},
+                       "contact_force": system.contact_force, "contact_impulse": system.contact_impulse,
+                       "previous_step": system.previous_step, "unfollowed": system.unfollowed,
+                       "unresolved_steps": system.unresolved_steps},
             "recorder": {"names": recorder.names, "units": recorder.units, "data": recorder.data.copy()},
         }
         _write_atomically(self.folder / "state.pkl", pickle.dumps(state, protocol=pickle.HIGHEST_PROTOCOL))

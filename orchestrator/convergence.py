@@ -38,7 +38,7 @@ import numpy as np
 from .cases import Case
 from .fmu import file_sha256
 from .results import intervals, read_csv
-from .run import RunSettings, contact_events, peak_values
+from .run import RunSettings, contact_events, contact_tolerance, peak_values
 from .workers import Job, run_jobs
 
 QUANTITIES = {
@@ -93,6 +93,8 @@ def reusable(folder: Path, case: Case, settings: RunSettings, fmu_sha256: dict) 
             and summary.get("ramp_stiffness_N_per_m") == settings.ramp_stiffness
             and summary.get("dt_s") == settings.dt and summary.get("t_end_s") == settings.t_end
             and coupling.get("tolerance") == settings.coupling.tolerance and coupling.get("mode") == settings.coupling.mode
+            and coupling.get("contact_tolerance") == contact_tolerance(settings.coupling)
+            and coupling.get("contact_floor_preloads") == settings.coupling.contact_floor
             and summary.get("fmu_sha256") == fmu_sha256)
 
 

@@ -18,13 +18,37 @@ H(x) = (bearing load, ramp forces).
 - **loose** coupling makes one pass per step with the previous step's bearing load (explicit,
   first order in the step).
 
-**Impact steps.** A head-disk contact lasts nanoseconds, far less than a step even after
-halving; its end-of-step force would be carried by the structure's integrator into the next step
-and add energy at every bounce (fmus/structure/newmark.py). A step that starts in head-disk
-contact (the bearing's ``bearing.contact_force`` > 0 at its start) is therefore taken as an
-impact step (the structure's ``integrator.impact_step`` input, when it has one), and a step that
-converged without it but ends in contact is iterated again as one. The flag is fixed during a
-step's iteration, so each pass is the same smooth map.
+**Resolved contacts.** A head-disk contact lasts from hundreds of microseconds (the slider's corner
+held on the asperities at a few mN) and hundreds of nanoseconds (a slider returning from a lift-off
+at centimetres per second: 0.3 N for 0.25 us in case III) down to picoseconds (a landing at metres
+per second). Where the bearing's contact force ``bearing.contact_force`` is positive at either end
+of a converged (sub-)step, the master estimates the error of that force's history as the step's
+load path: the end-of-step force against its linear extrapolation from the two samples before,
+
+    e = |f1 - max(0, f0 + (f0 - f_prev) h / h_prev)|  ~  h (h + h_prev) |f''| / 2
+
+(where the extrapolation reaches zero inside the step, at tau, also the step's linear load path
+there, f0 + (f1 - f0) tau / h: a long step after a contact's end would carry its last force on),
+and accepts the step when e <= ``contact_tolerance`` * max(f0, f1, ``contact_floor`` * preload).
+A step that fails is redone as two half steps (as one that does not converge, below). At a smooth
+peak the sampled maximum is then within e / 8 of the true one, and the generalized-alpha steps,
+second order, carry the contact like any other load: peak force, contact time and restitution
+converge with the tolerance (tests/test_impact_steps.py, against Hertz's impact). Below the floor
+the error is absolute: a corner held on the disk at a few mN is followed to a fiftieth of the
+preload, not of its own force. ``step_peak_force`` and ``step_lowest_clearance`` are the largest
+contact force and the lowest minimum clearance at the ends of a communication step's accepted
+sub-steps: the resolved peaks fall between the recorded steps.
+
+**Impact steps.** A step at the smallest sub-step (``max_halvings``) that still fails the test is
+kept (``unresolved_steps``: a power law's onset has a kink at any step), unless its force is off
+its extrapolation by more than UNFOLLOWED times itself: the step does not follow the contact at
+all (a landing at metres per second). Its end-of-step force, taken by a generalized-alpha step as
+varying linearly over the step, would be carried into the next step and add energy at every
+bounce (fmus/structure/newmark.py). Such a step is iterated again as an impact step (the
+structure's ``integrator.impact_step`` input, when it has one), whose impulse is h f1, and so is
+every step after it that starts in that contact while it stays above the floor. The flag is fixed
+during a step's iteration, so each pass is the same smooth map. ``contact_tolerance = inf`` takes
+every step that starts or ends in contact as an impact step (the master until session 19).
 
 **Model chord.** A step that starts in head-disk contact and whose first pass leaves a relative
 residual above ``chord_above`` (the slider held at ~1 nm by contact and attraction) is far from
@@ -65,6 +89,7 @@ in a failed attempt, the accepted sub-steps, and the results, are those without 
 """
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 
 import numpy as np
@@ -82,6 +107,8 @@ UNKNOWNS = LOAD_NAMES + RAMP_FORCES
 IMPACT_INPUT = "integrator.impact_step"
 #: a relative residual this large means the pass's loads are mostly its own error (|H(x) - x| ~ |H(x)|)
 LOST = 0.5
+#: a contact force this far off its extrapolation, relative to the force, is not followed by the step at all
+UNFOLLOWED = 0.5
 #: the bearing's stiffness outputs (docs/interface.md): K_ij = -d(load_i)/d(attitude_j)
 STIFFNESS_NAMES = tuple(f"bearing.K_{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
 
@@ -114,6 +141,8 @@ class CouplingSettings:
     chord_rest: int = 20              # accepted (sub-)steps the chord sits out after it gave up on one
     step_memory: bool = True          # a step starts with one halving less than the step before needed at most
     update_test: bool = True          # a quasi-Newton pass converges also when its update is below the tolerance
+    contact_tolerance: float = 0.02   # the contact force's error over a step, relative (inf: impact steps, unresolved)
+    contact_floor: float = 1.0        # preloads: the contact tolerance is taken against forces of at least this
 
     def __post_init__(self):
         if self.mode not in ("strong", "loose"):
@@ -138,6 +167,11 @@ class CouplingSettings:
             raise ValueError(f"chord_rate {self.chord_rate!r} must be between 0 and 1")
         if self.chord_rest < 0:
             raise ValueError(f"chord_rest {self.chord_rest!r} must not be negative")
+        if not self.contact_tolerance > 0.0:
+            raise ValueError(f"contact_tolerance {self.contact_tolerance!r} must be positive "
+                             "(inf: contacts unresolved)")
+        if not (math.isfinite(self.contact_floor) and self.contact_floor > 0.0):
+            raise ValueError(f"contact_floor {self.contact_floor!r} must be a positive number of preloads")
 
 
 @dataclass
@@ -166,6 +200,9 @@ class CoupledSystem:
         self._b_in = bearing.refs(ATTITUDE_NAMES)
         self._b_out = bearing.refs(LOAD_NAMES)
         self._b_contact = bearing.refs(["bearing.contact_force"])
+        # the contract's (docs/interface.md); the tests' stand-in bearings may leave it out
+        self._b_clearance = (bearing.refs(["bearing.min_clearance"]) if "bearing.min_clearance" in bearing.variables
+                             else None)
         self._impact = IMPACT_INPUT in structure.variables
         chord = settings.mode == "strong" and np.isfinite(settings.chord_above)
         self._b_stiffness = bearing.refs(STIFFNESS_NAMES) if chord and all(
@@ -180,6 +217,16 @@ class CoupledSystem:
         self.contact = False
         #: the bearing's asperity contact force at the end of the last accepted step, N
         self.contact_force = 0.0
+        #: (length, contact force at its start) of the last accepted step: s, N (the contact error's f_prev)
+        self.previous_step = (0.0, 0.0)
+        #: the last accepted step was an impact step in a heavy contact the smallest sub-step did not follow
+        self.unfollowed = False
+        #: the largest contact force at the ends of the accepted sub-steps of the current communication step, N
+        self.step_peak_force = 0.0
+        #: the lowest minimum clearance at the ends of the accepted sub-steps of the current communication step, m
+        self.step_lowest_clearance = math.inf
+        #: steps (and sub-steps) whose contact the smallest sub-step did not resolve
+        self.unresolved_steps = 0
         #: the head-disk contact impulse the structure has received since the start, N s (_accept)
         self.contact_impulse = 0.0
         #: steps (and sub-steps) taken as impact steps
@@ -214,10 +261,12 @@ class CoupledSystem:
         s.set_reals(self._s_in, x0)
         s.exit_initialization()
         self.history = [x0]
-        self.contact_force = self._contact_force()
+        self.contact_force = self.step_peak_force = self._contact_force()
+        self.step_lowest_clearance = self._min_clearance()
         preload = max(abs(static_load["static.preload"]), 1e-6)
         self._x_scale = np.array([preload, preload * self.slider_length, preload * self.slider_length,
                                   preload, preload])
+        self._contact_floor = self.settings.contact_floor * preload
         h0 = max(static_attitude["static.flying_height"], 1e-9)
         self._a_scale = np.array([h0, h0 / self.slider_length, h0 / self.slider_length])
         return static_attitude
@@ -249,6 +298,7 @@ class CoupledSystem:
 
     # -- steps -----------------------------------------------------------------------------
     def step(self, t: float, h: float) -> StepReport:
+        self.step_peak_force, self.step_lowest_clearance = 0.0, math.inf
         if self.settings.mode == "loose":
             impact = self._impact and self.contact
             hx, _ = self._pass(t, h, self.history[-1], impact)
@@ -289,8 +339,9 @@ class CoupledSystem:
         """The bearing's asperity contact force (N) after its last step."""
         return float(self.bearing.get_reals(self._b_contact)[0])
 
-    def _in_contact(self) -> bool:
-        return self._contact_force() > 0.0
+    def _min_clearance(self) -> float:
+        """The bearing's minimum clearance (m) after its last step (inf for a bearing without the output)."""
+        return float(self.bearing.get_reals(self._b_clearance)[0]) if self._b_clearance is not None else math.inf
 
     def _strong_step(self, t: float, h: float, depth: int = 0) -> StepReport:
         """Iterate the step to convergence; if it does not converge, redo it as two half steps.
@@ -317,19 +368,54 @@ class CoupledSystem:
             self.structure.free_state(s_state)
             self.bearing.free_state(b_state)
 
+    def contact_deviation(self, h: float, force: float) -> float:
+        """e (N): how far the contact force at the end of a step of length h, ``force``, and the step's linear load
+        path are off the extrapolation of the two samples before (module docstring); 0 out of contact."""
+        f0 = self.contact_force
+        if f0 == 0.0 and force == 0.0:
+            return 0.0
+        h_prev, f_prev = self.previous_step
+        slope = (f0 - f_prev) / h_prev if h_prev > 0.0 else 0.0
+        deviation = abs(force - max(0.0, f0 + slope * h))
+        if slope < 0.0 and f0 + slope * h < 0.0:
+            # the extrapolation leaves the contact at tau = -f0 / slope inside the step, where the step's load
+            # path (linear from f0 to the end-of-step force) still carries part of f0
+            tau = -f0 / slope
+            deviation = max(deviation, f0 + (force - f0) * tau / h)
+        return deviation
+
     def _converge(self, t: float, h: float, s_state, b_state, can_halve: bool) -> StepReport:
-        """Iterate the step (an impact step if it starts in contact); accept it, after iterating it
-        again as an impact step if it ends in contact without having been one."""
-        impact = self._impact and self.contact
+        """Iterate the step and accept it; a step whose contact force is not resolved (module docstring) is
+        given up for a halving or, at the smallest sub-step, kept, or iterated again as an impact step where it
+        does not follow the contact at all."""
+        resolving = math.isfinite(self.settings.contact_tolerance)
+        f0, unfollowed = self.contact_force, self.unfollowed
+        impact = self._impact and self.contact and (not resolving or unfollowed)
         report, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
-        if self._impact and not impact and self._in_contact():
+        force = self._contact_force()
+        redone = False
+        if not resolving:
+            redo = not impact and force > 0.0
+        elif impact:    # a contact not followed, taken by impact steps while it is heavier than the floor
+            redo = False
+        else:
+            deviation = self.contact_deviation(h, force)
+            if deviation > self.settings.contact_tolerance * max(f0, force, self._contact_floor):
+                if can_halve:
+                    raise CouplingError(f"contact force not resolved at t = {t + h:.9g} s (step {h:.3g} s)",
+                                        "contact")
+                self.unresolved_steps += 1
+            redo = deviation > UNFOLLOWED * max(f0, force) and (force > 0.0 or unfollowed)
+        if redo and self._impact:
             self.structure.set_state(s_state)
             self.bearing.set_state(b_state)
-            impact = True
+            impact = redone = True
             again, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
             report = StepReport(report.iterations + again.iterations, again.residual)
+            force = self._contact_force()
         self.acceleration.end_step()
         self._accept(x, impact, h)
+        self.unfollowed = resolving and impact and force > self._contact_floor and (redone or unfollowed)
         return report
 
     def _iterate(self, t: float, h: float, s_state, b_state, impact: bool = False,
@@ -420,7 +506,10 @@ class CoupledSystem:
         # the impulse as the structure's integrator takes the load: h f1 in an impact step (its Newmark
         # member), the trapezoidal rule over the step otherwise
         self.contact_impulse += h * (force if impact else 0.5 * (self.contact_force + force))
+        self.previous_step = (h, self.contact_force)
         self.contact_force = force
         self.contact = force > 0.0
+        self.step_peak_force = max(self.step_peak_force, force)
+        self.step_lowest_clearance = min(self.step_lowest_clearance, self._min_clearance())
         self.impact_steps += int(impact)
         self.chord_rest = max(self.chord_rest - 1, 0)

@@ -13,6 +13,8 @@ matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
+from .run import contact_force_peaks  # noqa: E402
+
 Series = dict[str, np.ndarray]
 COLORS = {"I": "tab:blue", "II": "tab:orange", "III": "tab:green"}
 
@@ -97,11 +99,12 @@ def bearing_force(runs: dict[str, Series], path: Path) -> Path:
 
 
 def contact_force(runs: dict[str, Series], path: Path) -> Path:
-    """Fig. 13: head-disk contact force, and the contact impulse received since the start (dashed, right
-    axis; where the run records it): peaks depend on the step that carries them, impulses do not."""
+    """Fig. 13: head-disk contact force, the largest of each step's sub-steps (where the run records it: the
+    peaks of resolved contacts fall between the recorded steps), and the contact impulse received since the
+    start (dashed, right axis)."""
     fig, axes = _figure(len(runs), 1, height=2.4)
     for ax, (name, s) in zip(axes, runs.items()):
-        ax.plot(_ms(s), s["bearing.contact_force"] * 1e3, color=COLORS.get(name))
+        ax.plot(_ms(s), contact_force_peaks(s.__getitem__) * 1e3, color=COLORS.get(name))
         ax.set(xlabel="time (ms)", ylabel="contact force (mN)", title=f"Head-disk contact force, case {name}")
         if "coupling.contact_impulse" in s:
             right = ax.twinx()

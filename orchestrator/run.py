@@ -41,6 +41,29 @@ LIFTOFF_CLEARANCE = 1e-6  # m
 #: dimple allow is tens of um over the slider's half-length (0.4 mm), ~0.1 rad. Twice that is
 #: beyond any suspension: the models no longer describe the motion
 MAX_MODELLED_TILT = 0.2  # rad
+#: the largest head-disk contact force at the ends of a step's accepted sub-steps (N): the peaks of the contacts
+#: the master resolves in sub-steps (orchestrator/coupling.py), which fall between the recorded steps
+PEAK_FORCE = "coupling.peak_contact_force"
+#: the lowest minimum clearance at the ends of a step's accepted sub-steps (m): the deepest point of a resolved contact
+LOWEST_CLEARANCE = "coupling.lowest_clearance"
+
+
+def _sub_step_extreme(col, name: str, fallback: str) -> np.ndarray:
+    try:
+        return col(name)
+    except (KeyError, ValueError):   # a time series written before the master recorded it
+        return col(fallback)
+
+
+def contact_force_peaks(col) -> np.ndarray:
+    """The recorded steps' largest contact force (N): PEAK_FORCE, or ``bearing.contact_force`` at the steps'
+    ends in a time series written before the master recorded it."""
+    return _sub_step_extreme(col, PEAK_FORCE, "bearing.contact_force")
+
+
+def lowest_clearances(col) -> np.ndarray:
+    """The recorded steps' lowest minimum clearance (m): LOWEST_CLEARANCE, or ``bearing.min_clearance``."""
+    return _sub_step_extreme(col, LOWEST_CLEARANCE, "bearing.min_clearance")
 
 
 @dataclass(frozen=True)
@@ -101,12 +124,14 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
         s_refs, b_refs = structure.refs(s_names), bearing.refs(b_names)
         units = [_unit(structure, n) for n in s_names] + [_unit(bearing, n) for n in b_names]
         recorder = Recorder(s_names + b_names + list(RAMP_FORCES) + ["coupling.iterations", "coupling.residual",
-                                                                     "coupling.contact_impulse"],
-                            units + ["N", "N", "1", "1", "N.s"], capacity=n_steps + 1)
+                                                                     "coupling.contact_impulse", PEAK_FORCE,
+                                                                     LOWEST_CLEARANCE],
+                            units + ["N", "N", "1", "1", "N.s", "N", "m"], capacity=n_steps + 1)
 
         def record(t: float, iterations: int, residual: float) -> None:
             values = np.concatenate([structure.get_reals(s_refs, s_names), bearing.get_reals(b_refs, b_names),
-                                     system.history[-1][3:], [iterations, residual, system.contact_impulse]])
+                                     system.history[-1][3:], [iterations, residual, system.contact_impulse,
+                                                              system.step_peak_force, system.step_lowest_clearance]])
             recorder.add(t, values)
 
         checkpoints = None
@@ -145,6 +170,7 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     summary = summarize(case, recorder, settings, static, status, error, time.perf_counter() - started)
     summary["coupling"]["halved_steps"] = system.halved_steps
     summary["coupling"]["impact_steps"] = system.impact_steps
+    summary["coupling"]["unresolved_contact_steps"] = system.unresolved_steps
     summary["coupling"]["chord_steps"] = system.chord_steps
     summary["coupling"]["passes"] = system.passes
     summary["bearing_fmu"] = str(bearing_fmu)
@@ -166,9 +192,9 @@ def peak_values(col, upto: slice) -> dict:
     ramp_force = np.maximum(col("ramp.top_force"), col("ramp.bottom_force"))[upto]
     return {
         "max_disk_displacement_m": float(np.max(np.abs(col("disk.displacement")[upto]))),
-        "min_clearance_m": float(np.min(clearance)),
+        "min_clearance_m": float(np.min(lowest_clearances(col)[upto])),
         "max_clearance_m": float(np.max(clearance)),
-        "max_contact_force_N": float(np.max(col("bearing.contact_force")[upto])),
+        "max_contact_force_N": float(np.max(contact_force_peaks(col)[upto])),
         "max_ramp_contact_force_N": float(np.max(ramp_force)),
         "base_displacement_spindle_max_m": float(np.max(np.abs(col("base.displacement_spindle")[upto]))),
         "base_displacement_pivot_max_m": float(np.max(np.abs(col("base.displacement_pivot")[upto]))),
@@ -178,8 +204,9 @@ def peak_values(col, upto: slice) -> dict:
 def contact_events(col) -> list[dict]:
     """The head-disk contacts of a recording, one per run of consecutive steps that added contact impulse
     (``coupling.contact_impulse``, so a contact within one step's sub-steps counts): its start (the start
-    of its first step) and end (s), impulse (N s) and the largest contact force sampled at step ends (N)."""
-    t, impulse, force = col("time"), col("coupling.contact_impulse"), col("bearing.contact_force")
+    of its first step) and end (s), impulse (N s) and the largest contact force sampled at the ends of
+    accepted sub-steps (N, contact_force_peaks)."""
+    t, impulse, force = col("time"), col("coupling.contact_impulse"), contact_force_peaks(col)
     added = np.r_[False, np.diff(impulse) > 0.0]   # rows whose step added impulse
     return [{"start_s": float(t[first - 1]), "end_s": float(t[last]),
              "impulse_Ns": float(impulse[last] - impulse[first - 1]),
@@ -264,12 +291,20 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
             "acceleration": settings.coupling.acceleration if settings.coupling.mode == "strong" else None,
             "tolerance": settings.coupling.tolerance,
             "model_chord": settings.coupling.mode == "strong" and math.isfinite(settings.coupling.chord_above),
+            "contact_tolerance": contact_tolerance(settings.coupling),
+            "contact_floor_preloads": settings.coupling.contact_floor,
             "mean_iterations": float(np.mean(iterations)) if iterations.size else 0.0,
             "max_iterations": int(np.max(iterations)) if iterations.size else 0,
             "converged": status == "completed",
         },
         "wall_time_s": wall_time,
     }
+
+
+def contact_tolerance(coupling: CouplingSettings) -> float | None:
+    """summary.json's ``coupling.contact_tolerance``: None where contacts are not resolved (inf, loose coupling)."""
+    resolved = coupling.mode == "strong" and math.isfinite(coupling.contact_tolerance)
+    return coupling.contact_tolerance if resolved else None
 
 
 def _real_outputs(fmu: Fmu) -> list[str]:

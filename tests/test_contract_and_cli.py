@@ -73,6 +73,8 @@ def _cli(args, capsys):
     (["--t-end", "-1"], "--t-end -1.0"),
     (["--ramp-clearance", "0"], "ramp clearance"),
     (["--ramp-stiffness", "-5"], "ramp contact stiffness"),
+    (["--contact-tolerance", "0"], "--contact-tolerance 0.0"),
+    (["--contact-tolerance", "nan"], "--contact-tolerance nan"),
     (["--bearing", "nothere.fmu"], "--bearing nothere.fmu: no such file"),
     (["--bearing", "quadratic"], "--bearing 'quadratic'"),
 ])
@@ -106,6 +108,8 @@ def test_run_command_writes_csv_and_summary(tmp_path):
     for key in ("max_disk_displacement_m", "min_clearance_m", "max_clearance_m", "max_contact_force_N",
                 "ramp_contact", "coupling", "wall_time_s"):
         assert key in summary
-    assert set(summary["coupling"]) >= {"mode", "mean_iterations", "max_iterations", "converged"}
+    assert set(summary["coupling"]) >= {"mode", "mean_iterations", "max_iterations", "converged", "contact_tolerance",
+                                        "unresolved_contact_steps"}
     header = (out / "III" / "timeseries.csv").read_text().splitlines()[0]
     assert header.startswith("time [s],") and "disk.displacement [m]" in header and "bearing.force [N]" in header
+    assert "coupling.peak_contact_force [N]" in header

@@ -43,9 +43,9 @@ tests/test_newmark_and_acceleration.py), which spun the slider up after its land
 in which neither a0 nor f0 appears: the impulse of the step is h f1, the contact force acts as a
 constant over the step it was found in and not beyond. It is first-order accurate and dissipative
 (unconditionally stable, 2 beta >= gamma >= 1/2): the rebound is never faster than the impact.
-The master takes the steps that start or end in head-disk contact this way
-(orchestrator/coupling.py); the state it leaves satisfies the equation of motion at t1, so the
-generalized-alpha steps resume from it as from an initial state.
+The master takes the steps of a head-disk contact its smallest sub-step does not follow this way
+(orchestrator/coupling.py; it resolves the others in sub-steps); the state it leaves satisfies the
+equation of motion at t1, so the generalized-alpha steps resume from it as from an initial state.
 """
 from __future__ import annotations
 

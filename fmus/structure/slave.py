@@ -71,7 +71,7 @@ _EXTRA = (
     Var("integrator.impact_step", "input", None,
         "Take the next step as an impact step (Newmark gamma = 1, beta = 1/2): the end-of-step load acts as a "
         "constant over the step and is not carried into the next one, so a contact shorter than the step adds "
-        "no energy. A master sets it for steps that start or end in head-disk contact (docs/coupling.md)",
+        "no energy. A master sets it for the steps of a head-disk contact it cannot resolve (docs/coupling.md)",
         False, "Boolean"),
     Var("structure.dof", "calculatedParameter", None, "Number of generalized coordinates of the loaded model", None, "Integer"),
 )

@@ -16,6 +16,8 @@ def register(subparsers) -> None:
     p.add_argument("--t-end", type=float, default=5e-3, metavar="S")
     p.add_argument("--dt", type=float, default=1e-6, metavar="S")
     p.add_argument("--tolerance", type=float, default=1e-6)
+    p.add_argument("--contact-tolerance", type=float, default=None, metavar="REL",
+                   help="as for run (default 0.02); the same in the three runs")
     p.add_argument("--out", default="results/convergence", metavar="DIR")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="runs side by side in N worker processes (default: one per core, at most one per run)")
@@ -45,8 +47,11 @@ def handle(args) -> int:
         raise UsageError(f"--workers {args.workers}: give a positive number of processes (1: one run after the other)")
     if args.checkpoint_every < 0:
         raise UsageError(f"--checkpoint-every {args.checkpoint_every}: give a positive number of steps (0: none)")
+    if args.contact_tolerance is not None and not args.contact_tolerance > 0.0:
+        raise UsageError(f"--contact-tolerance {args.contact_tolerance!r}: give a positive relative error (e.g. 0.02)")
     try:
-        coupling = CouplingSettings(tolerance=args.tolerance)
+        coupling = CouplingSettings(tolerance=args.tolerance, contact_tolerance=CouplingSettings.contact_tolerance
+                                    if args.contact_tolerance is None else args.contact_tolerance)
     except ValueError as exc:
         raise UsageError(f"--tolerance: {exc}") from None
     settings = RunSettings(args.t_end, args.dt, coupling)

@@ -26,6 +26,10 @@ def register(subparsers) -> None:
     p.add_argument("--no-chord", action="store_true",
                    help="iterate every step with --acceleration alone, without the model chord for steps that start "
                         "far from their solution (docs/coupling.md)")
+    p.add_argument("--contact-tolerance", type=float, default=None, metavar="REL",
+                   help="error of a head-disk contact force heavier than the preload over a sub-step, relative; the "
+                        "master halves until it is met (default 0.02; inf: contacts taken by impact steps, "
+                        "unresolved; docs/coupling.md)")
     p.add_argument("--ramp-clearance", type=float, default=None, metavar="M", help="disk-ramp design clearance, m")
     p.add_argument("--ramp-stiffness", type=float, default=None, metavar="N_PER_M", help="disk-ramp contact stiffness")
     p.add_argument("--no-ramp", action="store_true", help="disable disk-ramp contact in every case")
@@ -85,9 +89,14 @@ def handle(args) -> int:
     cases = [ssp.case()] if ssp else select(args.case)
     if args.no_ramp:
         cases = [dataclasses.replace(case, ramp=False) for case in cases]
+    if args.contact_tolerance is not None and not args.contact_tolerance > 0.0:
+        raise UsageError(f"--contact-tolerance {args.contact_tolerance!r}: give the relative error of a contact force "
+                         "over a sub-step, a positive number (e.g. 0.02; inf: contacts taken by impact steps)")
     try:
         coupling = CouplingSettings(args.coupling, args.acceleration, args.tolerance, args.max_iterations,
-                                    chord_above=math.inf if args.no_chord else CouplingSettings.chord_above)
+                                    chord_above=math.inf if args.no_chord else CouplingSettings.chord_above,
+                                    contact_tolerance=_first(args.contact_tolerance,
+                                                             CouplingSettings.contact_tolerance))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     settings = RunSettings(t_end, dt, coupling, ramp_stiffness, ramp_clearance)
