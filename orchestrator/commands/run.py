@@ -27,9 +27,9 @@ def register(subparsers) -> None:
                    help="iterate every step with --acceleration alone, without the model chord for steps that start "
                         "far from their solution (docs/coupling.md)")
     p.add_argument("--contact-tolerance", type=float, default=None, metavar="REL",
-                   help="error of a head-disk contact force heavier than the preload over a sub-step, relative; the "
-                        "master halves until it is met (default 0.02; inf: contacts taken by impact steps, "
-                        "unresolved; docs/coupling.md)")
+                   help="error of a head-disk contact force over a sub-step, relative to the force (below the "
+                        "preload: to the preload); the master halves until it is met (default 0.02; inf: contacts "
+                        "taken by impact steps, unresolved; docs/coupling.md)")
     p.add_argument("--ramp-clearance", type=float, default=None, metavar="M", help="disk-ramp design clearance, m")
     p.add_argument("--ramp-stiffness", type=float, default=None, metavar="N_PER_M", help="disk-ramp contact stiffness")
     p.add_argument("--no-ramp", action="store_true", help="disable disk-ramp contact in every case")
