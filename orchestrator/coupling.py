@@ -173,6 +173,12 @@ class CouplingSettings:
         if not (math.isfinite(self.contact_floor) and self.contact_floor > 0.0):
             raise ValueError(f"contact_floor {self.contact_floor!r} must be a positive number of preloads")
 
+    @property
+    def resolves_contacts(self) -> bool:
+        """Whether head-disk contacts are resolved in sub-steps (module docstring): strong coupling with a finite
+        ``contact_tolerance``."""
+        return self.mode == "strong" and math.isfinite(self.contact_tolerance)
+
 
 @dataclass
 class StepReport:
@@ -388,12 +394,11 @@ class CoupledSystem:
         """Iterate the step and accept it; a step whose contact force is not resolved (module docstring) is
         given up for a halving or, at the smallest sub-step, kept, or iterated again as an impact step where it
         does not follow the contact at all."""
-        resolving = math.isfinite(self.settings.contact_tolerance)
-        f0, unfollowed = self.contact_force, self.unfollowed
-        impact = self._impact and self.contact and (not resolving or unfollowed)
+        resolving = self.settings.resolves_contacts
+        f0 = self.contact_force
+        impact = self._impact and self.contact and (not resolving or self.unfollowed)
         report, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
         force = self._contact_force()
-        redone = False
         if not resolving:
             redo = not impact and force > 0.0
         elif impact:    # a contact not followed, taken by impact steps while it is heavier than the floor
@@ -405,17 +410,18 @@ class CoupledSystem:
                     raise CouplingError(f"contact force not resolved at t = {t + h:.9g} s (step {h:.3g} s)",
                                         "contact")
                 self.unresolved_steps += 1
-            redo = deviation > UNFOLLOWED * max(f0, force) and (force > 0.0 or unfollowed)
+            redo = deviation > UNFOLLOWED * max(f0, force) and force > 0.0
         if redo and self._impact:
             self.structure.set_state(s_state)
             self.bearing.set_state(b_state)
-            impact = redone = True
+            impact = True
             again, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
             report = StepReport(report.iterations + again.iterations, again.residual)
             force = self._contact_force()
         self.acceleration.end_step()
         self._accept(x, impact, h)
-        self.unfollowed = resolving and impact and force > self._contact_floor and (redone or unfollowed)
+        # resolving, a step is an impact step only in a contact it does not follow
+        self.unfollowed = resolving and impact and force > self._contact_floor
         return report
 
     def _iterate(self, t: float, h: float, s_state, b_state, impact: bool = False,

@@ -303,8 +303,7 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
 
 def contact_tolerance(coupling: CouplingSettings) -> float | None:
     """summary.json's ``coupling.contact_tolerance``: None where contacts are not resolved (inf, loose coupling)."""
-    resolved = coupling.mode == "strong" and math.isfinite(coupling.contact_tolerance)
-    return coupling.contact_tolerance if resolved else None
+    return coupling.contact_tolerance if coupling.resolves_contacts else None
 
 
 def _real_outputs(fmu: Fmu) -> list[str]:

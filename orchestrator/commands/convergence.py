@@ -38,6 +38,7 @@ def handle(args) -> int:
     from ..errors import UsageError
     from ..run import RunSettings, check_fmu
     from ..workers import default_workers
+    from .run import contact_tolerance_option
 
     bearing = resolve_fmu(args.bearing, "--bearing")
     structure = resolve_fmu(args.structure or "structure", "--structure")
@@ -47,11 +48,9 @@ def handle(args) -> int:
         raise UsageError(f"--workers {args.workers}: give a positive number of processes (1: one run after the other)")
     if args.checkpoint_every < 0:
         raise UsageError(f"--checkpoint-every {args.checkpoint_every}: give a positive number of steps (0: none)")
-    if args.contact_tolerance is not None and not args.contact_tolerance > 0.0:
-        raise UsageError(f"--contact-tolerance {args.contact_tolerance!r}: give a positive relative error (e.g. 0.02)")
+    contact_tolerance = contact_tolerance_option(args.contact_tolerance)
     try:
-        coupling = CouplingSettings(tolerance=args.tolerance, contact_tolerance=CouplingSettings.contact_tolerance
-                                    if args.contact_tolerance is None else args.contact_tolerance)
+        coupling = CouplingSettings(tolerance=args.tolerance, contact_tolerance=contact_tolerance)
     except ValueError as exc:
         raise UsageError(f"--tolerance: {exc}") from None
     settings = RunSettings(args.t_end, args.dt, coupling)

@@ -89,14 +89,10 @@ def handle(args) -> int:
     cases = [ssp.case()] if ssp else select(args.case)
     if args.no_ramp:
         cases = [dataclasses.replace(case, ramp=False) for case in cases]
-    if args.contact_tolerance is not None and not args.contact_tolerance > 0.0:
-        raise UsageError(f"--contact-tolerance {args.contact_tolerance!r}: give the relative error of a contact force "
-                         "over a sub-step, a positive number (e.g. 0.02; inf: contacts taken by impact steps)")
     try:
         coupling = CouplingSettings(args.coupling, args.acceleration, args.tolerance, args.max_iterations,
                                     chord_above=math.inf if args.no_chord else CouplingSettings.chord_above,
-                                    contact_tolerance=_first(args.contact_tolerance,
-                                                             CouplingSettings.contact_tolerance))
+                                    contact_tolerance=contact_tolerance_option(args.contact_tolerance))
     except ValueError as exc:
         raise UsageError(str(exc)) from None
     settings = RunSettings(t_end, dt, coupling, ramp_stiffness, ramp_clearance)
@@ -133,6 +129,19 @@ def handle(args) -> int:
     if failures:
         raise RunError("; ".join(failures))
     return 0
+
+
+def contact_tolerance_option(value: float | None) -> float:
+    """The ``--contact-tolerance`` of run and convergence: the default when not given; UsageError unless positive."""
+    from ..coupling import CouplingSettings
+    from ..errors import UsageError
+
+    if value is None:
+        return CouplingSettings.contact_tolerance
+    if not value > 0.0:
+        raise UsageError(f"--contact-tolerance {value!r}: give the relative error of a contact force over a sub-step, "
+                         "a positive number (e.g. 0.02; inf: contacts taken by impact steps)")
+    return value
 
 
 def _first(*values):
