@@ -15,23 +15,25 @@ variable value (fmus/fmi/slave.py). A parameter the bearing turns into its solve
 initialization (``solver.*``) takes the new value; one it reads from its values at every step
 (``linearization.interval``) is put back to the checkpoint's: change those in a run from t = 0.
 
-Writes DIR/trace.csv, one row per accepted (sub-)step: its start t and length h (s), the wall time since
-the previous accepted one (s, the attempts given up before it included), all passes made for it, the
-passes of the accepted attempt, whether it ended in head-disk contact and its contact force (N);
-DIR/passes.csv, one row per coupling pass: its attempt (a number), t and h (s), wall time (s), the bearing's minimum clearance (m)
-and contact force (N) at the pass's end, the bearing's sub-steps, factorizations and chord iterations
-in it, and how its attempt ended (converged, also when the step is then iterated again as an impact
-step or halved for a contact force it did not resolve; otherwise the coupling's reason for giving it up:
-lost, stalled, not converged, rejected; a pass an
-FMU refuses is not recorded); and DIR/trace.json: totals, the wall time in sub-steps that needed a halving, per sub-step
-length, per attempt outcome and per band of the passes' clearance, and the contact impulse of the
-window. Run two variants at a time on the two cores and compare them with each other only.
+Writes DIR/trace.csv, one row per accepted (sub-)step: its start t and length h (s), the wall time since the
+previous accepted one (s, the attempts given up before it included), all passes made for it, the passes of the
+accepted attempt, whether it ended in head-disk contact and its contact force (N); DIR/passes.csv, one row per
+coupling pass: its attempt (a number), t and h (s), wall time (s), the bearing's minimum clearance (m) and
+contact force (N) at the pass's end, the bearing's sub-steps, factorizations and chord iterations in it, and
+how its attempt ended (converged, also when the step is then iterated again as an impact step; "converged,
+contact" when it converged and was halved for a contact force it did not resolve; otherwise the coupling's
+reason for giving it up: contact (a first pass from flight far into a contact), lost, stalled, not converged,
+rejected; a pass an FMU refuses is not recorded); and DIR/trace.json: totals, the wall time in sub-steps that
+needed a halving, per sub-step length, per attempt outcome and per band of the passes' clearance, and the
+contact impulse of the window. Run two variants at a time on the two cores and compare them with each other
+only.
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import json
+import math
 import shutil
 import time
 import zipfile
@@ -130,12 +132,12 @@ def trace(folder: Path, rows: list, passes: list, min_depth: int = 0, t_from: fl
             system._trace_refs = system.bearing.refs(PASS_OUTPUTS)
         return system.bearing.get_reals(system._trace_refs)
 
-    def traced_iterate(system, t, h, s_state, b_state, impact=False, can_halve=False):
+    def traced_iterate(system, t, h, s_state, b_state, impact=False, can_halve=False, onset=math.inf):
         attempt["number"] += 1
         attempt["counters"] = outputs(system)[3:]      # the step's start state: each pass restores it
         first, outcome = len(passes), "error"
         try:
-            result = iterate(system, t, h, s_state, b_state, impact, can_halve)
+            result = iterate(system, t, h, s_state, b_state, impact, can_halve, onset)
             outcome = "converged"
             return result
         except coupling.CouplingError as exc:
@@ -154,7 +156,15 @@ def trace(folder: Path, rows: list, passes: list, min_depth: int = 0, t_from: fl
         return result
 
     def traced_converge(system, t, h, s_state, b_state, can_halve):
-        report = converge(system, t, h, s_state, b_state, can_halve)
+        try:
+            report = converge(system, t, h, s_state, b_state, can_halve)
+        except coupling.CouplingError as exc:
+            if exc.reason == "contact":     # an attempt that converged, given up for its contact error
+                for row in reversed(passes):
+                    if row[0] != attempt["number"]:
+                        break
+                    row[-1] = "contact" if row[-1] == "contact" else "converged, contact"
+            raise
         now = time.perf_counter()
         rows.append([t, h, now - clock[0], system.passes, report.iterations, int(system.contact),
                      system.contact_force])

@@ -66,6 +66,7 @@ class Checkpoints:
                        "passes": system.passes, "start_depth": system.start_depth,
                        "contact_force": system.contact_force, "contact_impulse": system.contact_impulse,
                        "previous_step": system.previous_step, "unfollowed": system.unfollowed,
+                       "contact_curvature": system.contact_curvature,
                        "unresolved_steps": system.unresolved_steps},
             "recorder": {"names": recorder.names, "units": recorder.units, "data": recorder.data.copy()},
         }

@@ -30,7 +30,15 @@ load path: the end-of-step force against its linear extrapolation from the two s
 (where the extrapolation reaches zero inside the step, at tau, also the step's linear load path
 there, f0 + (f1 - f0) tau / h: a long step after a contact's end would carry its last force on),
 and accepts the step when e <= ``contact_tolerance`` * max(f0, f1, ``contact_floor`` * preload).
-A step that fails is redone as two half steps (as one that does not converge, below). At a smooth
+A step that fails is redone as two half steps (as one that does not converge, below). The ratio of
+e to the error allowed, per h (h + h_prev), is kept (``contact_curvature``): a step that starts in
+contact and whose error it predicts above the allowed (:meth:`CoupledSystem.predicted_contact_ratio`)
+is split at once, without the converged attempt that would only be rejected. So the sub-steps of a
+contact follow its curvature down and up without trying each longer one first. A step from flight
+(f0 = 0) is allowed an error of its whole end-of-step force, so it is given up for a halving after
+its first pass if that pass ends with more than ONSET_MARGIN times the error allowed: the iteration
+from a flying predictor into a contact it would not be accepted with anyway is the costliest there
+is (lost passes, the bearing sub-stepping a slider pressed into the disk). At a smooth
 peak the sampled maximum is then within e / 8 of the true one, and the generalized-alpha steps,
 second order, carry the contact like any other load: peak force, contact time and restitution
 converge with the tolerance (tests/test_impact_steps.py, against Hertz's impact). Below the floor
@@ -80,12 +88,13 @@ the step before says little about the next.
 h/256). The steps of a landing need such halvings one after the other, and each would first fail
 again at h, h/2, ... (two lost passes per level, one when the first pass's load is beyond
 ``lost_load`` preloads: out of reach) and pay for bearing passes over the long steps.
-So a communication step starts split into 2^d equal sub-steps, d one less than the most halvings
-an accepted sub-step of the step before needed: the sub-steps grow back by 2 per step after an
-impact. Failed attempts leave one trace in the master: a model chord that gave up in one sits out
-the next ``chord_rest`` sub-steps. So where the steps need the same halvings and no chord gives up
-in a failed attempt, the accepted sub-steps, and the results, are those without it
-(``step_memory = False``).
+So a communication step starts split into 2^d equal sub-steps, d one less than the most halvings an
+accepted sub-step of the step before needed to converge: the sub-steps grow back by 2 per step after
+an impact. Halvings a contact's error asked for do not count: the steps after a contact's end fly,
+and a contact that goes on is split by its predicted error (above). Failed attempts leave one trace
+in the master: a model chord that gave up in one sits out the next ``chord_rest`` sub-steps. So
+where the steps need the same halvings and no chord gives up in a failed attempt, the accepted
+sub-steps, and the results, are those without it (``step_memory = False``).
 """
 from __future__ import annotations
 
@@ -109,6 +118,8 @@ IMPACT_INPUT = "integrator.impact_step"
 LOST = 0.5
 #: a contact force this far off its extrapolation, relative to the force, is not followed by the step at all
 UNFOLLOWED = 0.5
+#: a step from flight whose first pass ends with this many times the contact error allowed is halved at once
+ONSET_MARGIN = 4.0
 #: the bearing's stiffness outputs (docs/interface.md): K_ij = -d(load_i)/d(attitude_j)
 STIFFNESS_NAMES = tuple(f"bearing.K_{i}{j}" for i in (1, 2, 3) for j in (1, 2, 3))
 
@@ -185,7 +196,7 @@ class StepReport:
     iterations: int     # coupling passes, summed over sub-steps
     residual: float     # the largest converged residual
     substeps: int = 1   # > 1 when the step was halved to converge
-    depth: int = 0      # the most halvings one of its accepted sub-steps needed
+    depth: int = 0      # the most halvings one of its accepted sub-steps needed to converge (not for its contact)
 
     @staticmethod
     def combined(parts: list["StepReport"]) -> "StepReport":
@@ -225,6 +236,9 @@ class CoupledSystem:
         self.contact_force = 0.0
         #: (length, contact force at its start) of the last accepted step: s, N (the contact error's f_prev)
         self.previous_step = (0.0, 0.0)
+        #: the last accepted step's contact error over the error allowed, per h (h + h_prev): 1/s^2, 0 if it ended
+        #: out of contact (the error of a step h after it is predicted as this times h (h + h_last))
+        self.contact_curvature = 0.0
         #: the last accepted step was an impact step in a heavy contact the smallest sub-step did not follow
         self.unfollowed = False
         #: the largest contact force at the ends of the accepted sub-steps of the current communication step, N
@@ -311,7 +325,8 @@ class CoupledSystem:
             self._accept(hx, impact, h)
             return StepReport(1, 0.0)
         n = 2 ** self.start_depth
-        report = StepReport.combined([self._strong_step(t + i * h / n, h / n, self.start_depth) for i in range(n)])
+        report = StepReport.combined([self._strong_step(t + i * h / n, h / n, self.start_depth, self.start_depth)
+                                      for i in range(n)])
         self.halved_steps += report.substeps > 1
         if self.settings.step_memory:
             self.start_depth = max(report.depth - 1, 0)
@@ -349,30 +364,47 @@ class CoupledSystem:
         """The bearing's minimum clearance (m) after its last step (inf for a bearing without the output)."""
         return float(self.bearing.get_reals(self._b_clearance)[0]) if self._b_clearance is not None else math.inf
 
-    def _strong_step(self, t: float, h: float, depth: int = 0) -> StepReport:
+    def _strong_step(self, t: float, h: float, depth: int = 0, needed: int = 0) -> StepReport:
         """Iterate the step to convergence; if it does not converge, redo it as two half steps.
 
         Contact switching can leave the fixed point of a long step without a solution the iteration
-        finds; halving the step (up to ``max_halvings`` times) restores a contraction. The FMUs
-        declare canHandleVariableCommunicationStepSize.
+        finds; halving the step (up to ``max_halvings`` times) restores a contraction. A step in contact
+        whose contact error the last accepted step predicts to be too large (:meth:`predicted_contact_ratio`)
+        is split without an attempt. ``needed`` is the halvings the step is known to need to converge (its
+        ancestors' failures other than a contact not resolved): the report's depth, the step memory's count.
+        The FMUs declare canHandleVariableCommunicationStepSize.
         """
+        can_halve = depth < self.settings.max_halvings
+        if can_halve and self.predicted_contact_ratio(h) > 1.0:
+            return self._halves(t, h, depth, needed)
         s_state = self.structure.get_state()
         b_state = self.bearing.get_state()
         try:
             try:
-                report = self._converge(t, h, s_state, b_state, can_halve=depth < self.settings.max_halvings)
-                report.depth = depth
+                report = self._converge(t, h, s_state, b_state, can_halve)
+                report.depth = needed
                 return report
-            except CouplingError:
-                if depth >= self.settings.max_halvings:
+            except CouplingError as error:
+                if not can_halve:
                     raise
+                if error.reason != "contact":
+                    needed = depth + 1
             self.structure.set_state(s_state)
             self.bearing.set_state(b_state)
-            return StepReport.combined([self._strong_step(t, h / 2, depth + 1),
-                                        self._strong_step(t + h / 2, h / 2, depth + 1)])
+            return self._halves(t, h, depth, needed)
         finally:
             self.structure.free_state(s_state)
             self.bearing.free_state(b_state)
+
+    def _halves(self, t: float, h: float, depth: int, needed: int) -> StepReport:
+        return StepReport.combined([self._strong_step(t, h / 2, depth + 1, needed),
+                                    self._strong_step(t + h / 2, h / 2, depth + 1, needed)])
+
+    def predicted_contact_ratio(self, h: float) -> float:
+        """The contact error of a step h from the end of the last accepted one, over the error allowed, as the
+        last accepted step's (``contact_curvature``) scales: e ~ h (h + h_prev) |f''| / 2 (module docstring);
+        0 where the last step ended out of contact or the contacts are not resolved."""
+        return self.contact_curvature * h * (h + self.previous_step[0])
 
     def contact_deviation(self, h: float, force: float) -> float:
         """e (N): how far the contact force at the end of a step of length h, ``force``, and the step's linear load
@@ -397,15 +429,20 @@ class CoupledSystem:
         resolving = self.settings.resolves_contacts
         f0 = self.contact_force
         impact = self._impact and self.contact and (not resolving or self.unfollowed)
-        report, x = self._iterate(t, h, s_state, b_state, impact, can_halve)
+        # a step from flight ends with a contact error of its whole end-of-step force (contact_deviation)
+        onset = (ONSET_MARGIN * self.settings.contact_tolerance * self._contact_floor
+                 if resolving and can_halve and f0 == 0.0 else math.inf)
+        report, x = self._iterate(t, h, s_state, b_state, impact, can_halve, onset)
         force = self._contact_force()
+        ratio = 0.0     # the contact error over the error allowed
         if not resolving:
             redo = not impact and force > 0.0
         elif impact:    # a contact not followed, taken by impact steps while it is heavier than the floor
             redo = False
         else:
             deviation = self.contact_deviation(h, force)
-            if deviation > self.settings.contact_tolerance * max(f0, force, self._contact_floor):
+            ratio = deviation / (self.settings.contact_tolerance * max(f0, force, self._contact_floor))
+            if ratio > 1.0:
                 if can_halve:
                     raise CouplingError(f"contact force not resolved at t = {t + h:.9g} s (step {h:.3g} s)",
                                         "contact")
@@ -419,14 +456,18 @@ class CoupledSystem:
             report = StepReport(report.iterations + again.iterations, again.residual)
             force = self._contact_force()
         self.acceleration.end_step()
+        h_prev = self.previous_step[0]
         self._accept(x, impact, h)
         # resolving, a step is an impact step only in a contact it does not follow
         self.unfollowed = resolving and impact and force > self._contact_floor
+        self.contact_curvature = ratio / (h * (h + h_prev)) if self.contact and not impact else 0.0
         return report
 
     def _iterate(self, t: float, h: float, s_state, b_state, impact: bool = False,
-                 can_halve: bool = False) -> tuple[StepReport, np.ndarray]:
-        """Passes until converged: (report, the converged x); the step is not accepted yet."""
+                 can_halve: bool = False, onset: float = math.inf) -> tuple[StepReport, np.ndarray]:
+        """Passes until converged: (report, the converged x); the step is not accepted yet. A first pass that
+        ends with a contact force above ``onset`` (N) gives the step up for a halving: a step from flight
+        that far into a contact is far off its solution, and would not be accepted at it either."""
         acc = self.acceleration
         acc.start_step()
         x = self._predict()
@@ -447,6 +488,9 @@ class CoupledSystem:
                 hx, ys = self._pass(t, h, x, impact)
             except FmuStepDiscarded as exc:  # an FMU refused this step: a shorter one may do
                 raise CouplingError(f"step of {h:.3g} s at t = {t:.9g} s rejected: {exc}", "rejected") from None
+            if k == 1 and self._contact_force() > onset:
+                raise CouplingError(f"contact force not resolved at t = {t + h:.9g} s (step {h:.3g} s): the first "
+                                    f"pass from flight ends {self._contact_force():.3g} N into a contact", "contact")
             residual = self._residual(x, hx)
             misfit = float(np.max(np.abs(hx - x) / self._x_scale))   # unlike the residual, not bounded by 1
             attitude = ys[:3]

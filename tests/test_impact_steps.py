@@ -19,7 +19,7 @@ from scipy.special import beta
 
 from fmus.contract import ATTITUDE_NAMES, LOAD_NAMES
 from fmus.structure.newmark import NewmarkIntegrator, NewmarkState
-from orchestrator.coupling import IMPACT_INPUT, RAMP_GAPS, UNKNOWNS, CoupledSystem, CouplingSettings
+from orchestrator.coupling import IMPACT_INPUT, RAMP_GAPS, UNKNOWNS, CoupledSystem, CouplingError, CouplingSettings
 from orchestrator.ramp import RampContact
 from standins import StandIn
 
@@ -127,6 +127,14 @@ class Recorded(CoupledSystem):
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
         self.samples: list[tuple[float, float, float, bool]] = []
+        self.rejected = 0   # attempts in contact rejected for their contact error
+
+    def _converge(self, *args, **kwargs):
+        try:
+            return super()._converge(*args, **kwargs)
+        except CouplingError as error:
+            self.rejected += error.reason == "contact" and self.contact
+            raise
 
     def _accept(self, x, impact, h):
         f0 = self.contact_force
@@ -205,3 +213,48 @@ def test_the_contact_error_sees_a_long_step_after_a_contact_ends():
     assert system.contact_deviation(62.5e-9, 0.0) == pytest.approx(0.058 * (1 - tau / 62.5e-9))
     assert system.contact_deviation(62.5e-9, 0.0) > 30 * 0.02 * 0.058
     assert system.contact_deviation(7.8e-9, 0.058 - 0.0207) < 1e-12     # on the extrapolation
+
+
+class Unpredicted(Recorded):
+    """The master without the contact error's prediction: every longer sub-step in a contact is tried first."""
+
+    def predicted_contact_ratio(self, h):
+        return 0.0
+
+
+def test_the_predicted_contact_error_spares_the_rejected_attempts():
+    """A step in contact that the last step's error predicts to fail is split without an attempt
+    (CoupledSystem.predicted_contact_ratio). Against the same drop with every longer sub-step tried first:
+    Hertz's impact as closely, with few of the converged attempts that are then rejected, about as many
+    sub-steps and fewer passes."""
+    f_max, _ = hertz(MASS, SOFT, SLOW)
+    runs = []
+    for master in (Recorded, Unpredicted):
+        slider, contact = Slider(0.5 * SLOW * 1e-6, True, speed=SLOW), AsperityContact(SOFT)
+        system = master(slider, contact, RampContact(False, 1e5, 180e-6),
+                        CouplingSettings(tolerance=1e-10, max_iterations=200))
+        system.start(0.0, 4e-6, {"static.preload": PRELOAD, "static.pitch_moment": 0.0, "static.roll_moment": 0.0},
+                     {}, {})
+        peak = 0.0
+        for k in range(4):
+            system.step(k * 1e-6, 1e-6)
+            peak = max(peak, system.step_peak_force)
+        runs.append((system, peak, slider.state.v[0]))
+    (predicted, peak, speed), (tried, peak_tried, _) = runs
+    assert peak == pytest.approx(f_max, rel=5e-3) and -speed / SLOW == pytest.approx(-1.0, abs=5e-3)
+    # measured: 4 attempts in contact rejected for their contact error against 36, 63 sub-steps against 107,
+    # 213 passes against 394
+    assert predicted.rejected < tried.rejected / 4
+    assert len(predicted.samples) < 1.05 * len(tried.samples)
+    assert predicted.passes < tried.passes
+
+
+def test_a_contact_leaves_no_step_memory():
+    """The halvings a contact's error asks for are not the step memory's: the steps after the contact's end fly
+    at the full step (a convergence failure's halvings are, tests/test_coupling.py)."""
+    slider, system, _, _ = resolved_drop(0.02)
+    assert system.start_depth == 0
+    h, f0, f1, _ = (np.array(c) for c in zip(*system.samples))
+    last = np.flatnonzero(f1 > 0.0)[-1]
+    after_step = np.flatnonzero(np.isclose(np.cumsum(h), np.ceil(np.sum(h[: last + 1]) / 1e-6) * 1e-6))[0]
+    assert np.all(h[after_step + 1:] == 1e-6)
