@@ -10,7 +10,8 @@ libcosim runs the SSP package we export with its fixed-step (Jacobi) algorithm. 
    against the strong (monolithic) solution is twice ours, and |libcosim - loose| equals our own
    loose coupling error |loose - strong| to leading order. Stated tolerance: per variable
    max|libcosim - loose| <= 1.25 max|loose - strong| (the 25 % is the higher-order remainder,
-   < 3 % measured at these steps), and for the slider attitude the difference halves with h
+   < 3 % measured at these steps; where the loose coupling has no error, the disk, 1e-9 of the range:
+   the rounding another process adds to the structure's modal form), and for the slider attitude the difference halves with h
    (order 0.8 .. 1.3). The recorded bearing outputs are bounded only: libcosim records the
    bearing evaluated at the lagged attitude, which cancels part of the first-order term.
 
@@ -93,7 +94,8 @@ def test_libcosim_runs_our_package_and_agrees_with_our_loose_coupling(init_fmus,
         for name, ref in strong.items():
             lag = max_rel(cosim[name], loose[name], ref)
             own = max_rel(loose[name], ref, ref)
-            assert lag <= 1.25 * own, (dt, name, lag, own)
+            # up to the rounding another process adds to the structure's modal form (1e-10 of the range)
+            assert lag <= max(1.25 * own, 1e-9), (dt, name, lag, own)
             row[name] = lag
         differences.append(row)
     for name in ("structure.slider.flying_height", "structure.slider.pitch"):

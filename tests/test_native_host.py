@@ -3,7 +3,8 @@
 The host dlopen's each FMU's binaries/linux64/<id>.so and runs instantiate, setupExperiment,
 initialization, doStep, get/setReal, get/set/serialize/deserialize/free FMUstate, terminate and
 freeInstance. References: the same call sequence driven by fmpy in this Python process (values
-must agree to 1e-12 of their range: the same code on the same inputs), the linear bearing's analytic force,
+must agree to 1e-12 of their range, the structure in its modal form to 1e-10: the same code on the same
+inputs), the linear bearing's analytic force,
 and the host's own check that a restored state repeats the steps bit for bit.
 """
 from __future__ import annotations
@@ -106,10 +107,13 @@ def test_native_c_host_runs_the_fmu_through_the_whole_life_cycle(host, every_fmu
     assert rows.shape == (4 * steps, 3 + len(outputs))
     expected = run_fmpy(every_fmu[kind], kind)
     # same numbers as in a Python host, to rounding: BLAS kernels may sum in another order in another
-    # process (array alignment, threads); bit identity is checked within the host (rollback line)
+    # process (array alignment, threads); bit identity is checked within the host (rollback line). The
+    # structure's modal form (its default) amplifies that rounding: the low modes' share of a port is summed
+    # against the 25 MHz modes' terms (measured: 7e-12 of the pitch's range)
     assert np.array_equal(rows[: 2 * steps, :3], expected[:, :3])
     scale = np.max(np.abs(expected[:, 3:]), axis=0)
-    assert np.all(np.abs(rows[: 2 * steps, 3:] - expected[:, 3:]) <= 1e-12 * scale)
+    rounding = 1e-10 if kind == "structure" else 1e-12
+    assert np.all(np.abs(rows[: 2 * steps, 3:] - expected[:, 3:]) <= rounding * scale)
     phase2 = rows[steps: 2 * steps, 3:]
     assert not np.array_equal(rows[:steps, 3:], phase2)  # the input set after phase 1 changed the outputs
     if kind == "linear":  # F = F0 - K_11 (h - h0), K_11 = 1.2e6 N/m, 1 nm above the static height

@@ -11,11 +11,12 @@ generalized-alpha below it (default 0.8: modes the step cannot resolve, such as 
 at a slider corner, are damped rather than left ringing); a step with the input
 integrator.impact_step = true uses the memory-free member gamma = 1, beta = 1/2 (newmark.py:
 a contact shorter than the step adds no energy). The factorizations of the last few step sizes
-are kept. With integrator.modal_form = true, and when the model's damping is Rayleigh plus the
-bearings' low-rank damping, the slave integrates in the model's modal coordinates (modal_form.py:
-the same equations, one step O(n r) instead of O(n^2); off by default, because its rounding is
-amplified more: results agree with the dense integration to ~1e-8, and two processes whose BLAS
-sums in another order agree to ~1e-10 instead of 1e-12). State: (q, q', q'', load at the state's
+are kept. With integrator.modal_form = true (the default), and when the model's damping is Rayleigh
+plus the bearings' low-rank damping, the slave integrates in the model's modal coordinates
+(modal_form.py: the same equations, one step O(n r) instead of O(n^2), 0.2 against 2.0 ms for the
+897-DOF aluminium drive). Its rounding is amplified more: results agree with the dense integration
+(integrator.modal_form = false) to ~1e-8 of the port peaks, and two processes whose BLAS sums in
+another order agree to ~1e-10 instead of 1e-12. State: (q, q', q'', load at the state's
 time) in the coordinates used and the time.
 """
 from __future__ import annotations
@@ -66,7 +67,7 @@ _EXTRA = (
     Var("integrator.modal_form", "parameter", None,
         "Integrate in the reduced model's modal coordinates when its damping is Rayleigh plus low rank "
         "(modal_form.py): a step O(n r) instead of O(n^2), 10-30x faster for 800-1500 DOF; the results "
-        "agree with the dense integration to ~1e-8 of the port peaks but not to the last bits", False,
+        "agree with the dense integration to ~1e-8 of the port peaks but not to the last bits", True,
         "Boolean"),
     Var("integrator.impact_step", "input", None,
         "Take the next step as an impact step (Newmark gamma = 1, beta = 1/2): the end-of-step load acts as a "
