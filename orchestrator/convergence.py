@@ -1,7 +1,10 @@
-"""Convergence of a shock case in the communication step and the coupling tolerance.
+"""Convergence of a shock case in the communication step, the coupling tolerance and the contact tolerance.
 
-Runs a case at (dt, tol), (dt/2, tol) and (dt, tol/10), the *variants*, into
-``out/<case>/<variant>/<case>/``, and reports for each peak value of summary.json the relative
+Runs a case at (dt, tol, ctol), (dt/2, tol, ctol), (dt, tol/10, ctol) and (dt, tol, ctol/4), the
+*variants*, into ``out/<case>/<variant>/<case>/`` (ctol the head-disk contact tolerance of the master,
+orchestrator/coupling.py: a quarter of it halves a resolved contact's sub-steps, as the error it
+bounds grows with h^2, so the last run halves the contacts' steps as the second halves the others),
+and reports for each peak value of summary.json the relative
 change from the base run:
 
     change = |value(refined) - value(base)| / max(|value(base)|, floor)
@@ -10,7 +13,7 @@ with floors that keep quantities crossing zero meaningful (1 um for displacement
 clearances, 1 mN for forces, 10 nN s for contact impulses). The peaks are taken from the time
 series over the span both runs reached, so an interrupted variant is still compared up to where it
 got (``compared_until_s``).
-The defaults of ``hddshock run`` are the coarsest (dt, tol) whose changes stay below 2 %.
+The defaults of ``hddshock run`` are the coarsest (dt, tol, ctol) whose changes stay below 2 %.
 
 Where the slider lands and bounces, two runs follow each other only so far (a landing is chaotic
 at the tolerance's scale, docs/study.md). ``agree_until_s`` is the time up to which the refined
@@ -52,7 +55,9 @@ QUANTITIES = {
     "head_disk_contact_impulse_Ns": 1e-8,      # runs that record coupling.contact_impulse
     "max_contact_event_impulse_Ns": 1e-8,
 }
-VARIANTS = ("base", "half_dt", "tight_tolerance")
+VARIANTS = ("base", "half_dt", "tight_tolerance", "tight_contact")
+#: how convergence.md and the command name the refined runs
+LABELS = {"half_dt": "half dt", "tight_tolerance": "tolerance/10", "tight_contact": "contact tolerance/4"}
 #: the refined run's minimum clearance agrees with the base run's within this fraction of it, or 1 nm
 AGREEMENT = 0.02
 #: stretches of disagreement closer than this (s) are reported as one
@@ -68,12 +73,13 @@ def relative_changes(base: dict, refined: dict) -> dict[str, float]:
 
 
 def variant_settings(settings: RunSettings) -> dict[str, RunSettings]:
-    """The three runs of the study."""
+    """The four runs of the study."""
+    coupling = settings.coupling
     return {
         "base": settings,
         "half_dt": replace(settings, dt=settings.dt / 2),
-        "tight_tolerance": replace(settings, coupling=replace(settings.coupling,
-                                                              tolerance=settings.coupling.tolerance / 10)),
+        "tight_tolerance": replace(settings, coupling=replace(coupling, tolerance=coupling.tolerance / 10)),
+        "tight_contact": replace(settings, coupling=replace(coupling, contact_tolerance=coupling.contact_tolerance / 4)),
     }
 
 
@@ -100,7 +106,7 @@ def reusable(folder: Path, case: Case, settings: RunSettings, fmu_sha256: dict) 
 
 def study(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path,
           workers: int = 1, reuse: bool = False, checkpoint_every: int = 0, say=print) -> dict[str, dict]:
-    """Base, half-step and tenth-tolerance runs of ``cases``; per case its comparison (module docstring),
+    """Base, half-step, tenth-tolerance and quarter-contact-tolerance runs of ``cases``; per case its comparison (module docstring),
     also written to ``out_dir/convergence.json`` and ``convergence.md``.
 
     A variant that fails or is interrupted is compared up to where it got. On an interrupt the
@@ -138,6 +144,7 @@ def compare(case: Case, runs: dict[str, Path], settings: RunSettings) -> dict:
     folder; a variant missing there was not run)."""
     summaries = {name: json.loads((folder / "summary.json").read_text()) for name, folder in runs.items()}
     result = {"case": case.name, "dt_s": settings.dt, "tolerance": settings.coupling.tolerance,
+              "contact_tolerance": contact_tolerance(settings.coupling),
               "status": {name: summaries[name]["status"] if name in runs else "not run" for name in VARIANTS},
               "summaries": {}, "changes": {}, "compared_until_s": {}, "agree_until_s": {}, "apart_s": {}}
     if "base" not in runs:
@@ -207,14 +214,16 @@ def _write(out_dir: Path, results: dict) -> None:
 
 
 def markdown(results: dict) -> str:
-    """convergence.md: per case, each peak value in the three runs and its change, against the 2 % criterion."""
-    lines = ["# Convergence in the communication step and the coupling tolerance", "",
+    """convergence.md: per case, each peak value in the four runs and its change, against the 2 % criterion."""
+    lines = ["# Convergence in the communication step, the coupling tolerance and the contact tolerance", "",
              f"Change = |refined - base| / max(|base|, floor); criterion {CRITERION:.0%}. Peaks over the span "
              "both runs reached; 'agree until': the refined run's minimum clearance within "
              f"{AGREEMENT:.0%} (or 1 nm) of the base run's up to then; 'apart': where it is not (stretches less "
              f"than {MERGE_GAP * 1e6:g} us apart joined).", ""]
     for name, r in results.items():
-        lines += [f"## Case {name} (dt = {r['dt_s']:g} s, tolerance {r['tolerance']:g})", ""]
+        ctol = r.get("contact_tolerance")
+        lines += [f"## Case {name} (dt = {r['dt_s']:g} s, tolerance {r['tolerance']:g}"
+                  f"{'' if ctol is None else f', contact tolerance {ctol:g}'})", ""]
         lines += ["| run | status | reached | compared to | agree until | apart | passes/step | wall |",
                   "|---|---|---|---|---|---|---|---|"]
         for v in VARIANTS:
@@ -228,7 +237,8 @@ def markdown(results: dict) -> str:
                          f"{'' if until is None else f'{until * 1e3:.4g} ms'} | "
                          f"{'' if agree is None else f'{agree * 1e3:.4g} ms'} | {_stretches(r['apart_s'].get(v))} | "
                          f"{_fmt(s.get('mean_iterations'), '.2f')} | {_fmt(s.get('wall_time_s'), '.0f', ' s')} |")
-        lines += ["", "| value | base | half dt | change | tolerance/10 | change |", "|---|---|---|---|---|---|"]
+        lines += ["", "| value | base | " + " | ".join(f"{LABELS[v]} | change" for v in VARIANTS[1:]) + " |",
+                  "|---|---|" + "---|---|" * len(VARIANTS[1:])]
         for q in QUANTITIES:
             if q not in r["summaries"].get("base", {}):
                 continue

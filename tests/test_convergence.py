@@ -39,8 +39,10 @@ def test_the_study_reports_the_change_of_each_summary_value(study):
     result = json.loads((study / "convergence.json").read_text())["I"]
     assert summaries["half_dt"]["steps"] == 2 * summaries["base"]["steps"] == 200
     assert summaries["tight_tolerance"]["coupling"]["tolerance"] == summaries["base"]["coupling"]["tolerance"] / 10
+    assert (summaries["tight_contact"]["coupling"]["contact_tolerance"]
+            == summaries["base"]["coupling"]["contact_tolerance"] / 4)
     assert result["status"] == dict.fromkeys(VARIANTS, "completed")
-    for name in ("half_dt", "tight_tolerance"):
+    for name in VARIANTS[1:]:
         # peaks from the time series (written to 10 digits) against the summaries' full-precision ones
         assert result["changes"][name] == pytest.approx(relative_changes(summaries["base"], summaries[name]),
                                                         rel=1e-6, abs=1e-8)

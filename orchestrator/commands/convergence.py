@@ -5,8 +5,10 @@ from pathlib import Path
 
 
 def register(subparsers) -> None:
-    p = subparsers.add_parser("convergence", help="check that halving dt and tightening the tolerance change little",
-                              description="Run a case at (dt, tol), (dt/2, tol) and (dt, tol/10) and report the "
+    p = subparsers.add_parser("convergence",
+                              help="check that halving dt and tightening the tolerances change little",
+                              description="Run a case at (dt, tol, ctol), (dt/2, tol, ctol), (dt, tol/10, ctol) and "
+                                          "(dt, tol, ctol/4), ctol the head-disk contact tolerance, and report the "
                                           "relative change of every summary value.")
     p.add_argument("--case", default="all", help="I, II, III or all (default)")
     p.add_argument("--bearing", default="reynolds",
@@ -17,7 +19,7 @@ def register(subparsers) -> None:
     p.add_argument("--dt", type=float, default=1e-6, metavar="S")
     p.add_argument("--tolerance", type=float, default=1e-6)
     p.add_argument("--contact-tolerance", type=float, default=None, metavar="REL",
-                   help="as for run (default 0.02); the same in the three runs")
+                   help="as for run (default 0.02); a quarter of it in the tight_contact run")
     p.add_argument("--out", default="results/convergence", metavar="DIR")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="runs side by side in N worker processes (default: one per core, at most one per run)")
@@ -33,7 +35,7 @@ def register(subparsers) -> None:
 def handle(args) -> int:
     from ..build import resolve_fmu
     from ..cases import select
-    from ..convergence import CRITERION, VARIANTS, study, worst_change
+    from ..convergence import CRITERION, LABELS, VARIANTS, study, worst_change
     from ..coupling import CouplingSettings
     from ..errors import UsageError
     from ..run import RunSettings, check_fmu
@@ -62,7 +64,7 @@ def handle(args) -> int:
     for name, result in results.items():
         changes = result["changes"]
         parts = [f"{label}: {max(changes[v].values()) * 100:.2f} % to {result['compared_until_s'][v] * 1e3:.4g} ms"
-                 for v, label in (("half_dt", "half dt"), ("tight_tolerance", "tolerance/10")) if v in changes]
+                 for v, label in LABELS.items() if v in changes]
         if not parts:
             print(f"case {name}: nothing to compare ({', '.join(f'{v} {s}' for v, s in result['status'].items())})")
             failed = True
