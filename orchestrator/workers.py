@@ -39,8 +39,8 @@ from .interrupt import StopRequest
 from .run import RunSettings, run_case
 
 #: s, about what 5 ms of each of the paper's cases take at the default settings and models on two cores
-#: (the session-19 runs, docs/study.md); only to start the longest runs first. Other case names: 60 s
-TYPICAL_WALL_S = {"I": 69.0, "II": 133.0, "III": 486.0}
+#: (the session-20 runs, docs/study.md); only to start the longest runs first. Other case names: 60 s
+TYPICAL_WALL_S = {"I": 51.0, "II": 82.0, "III": 318.0}
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _MASKS = hasattr(signal, "pthread_sigmask")
 
