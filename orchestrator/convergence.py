@@ -79,7 +79,8 @@ def variant_settings(settings: RunSettings) -> dict[str, RunSettings]:
         "base": settings,
         "half_dt": replace(settings, dt=settings.dt / 2),
         "tight_tolerance": replace(settings, coupling=replace(coupling, tolerance=coupling.tolerance / 10)),
-        "tight_contact": replace(settings, coupling=replace(coupling, contact_tolerance=coupling.contact_tolerance / 4)),
+        "tight_contact": replace(settings, coupling=replace(coupling,
+                                                            contact_tolerance=coupling.contact_tolerance / 4)),
     }
 
 
@@ -106,8 +107,8 @@ def reusable(folder: Path, case: Case, settings: RunSettings, fmu_sha256: dict) 
 
 def study(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path,
           workers: int = 1, reuse: bool = False, checkpoint_every: int = 0, say=print) -> dict[str, dict]:
-    """Base, half-step, tenth-tolerance and quarter-contact-tolerance runs of ``cases``; per case its comparison (module docstring),
-    also written to ``out_dir/convergence.json`` and ``convergence.md``.
+    """Base, half-step, tenth-tolerance and quarter-contact-tolerance runs of ``cases``; per case its comparison
+    (module docstring), also written to ``out_dir/convergence.json`` and ``convergence.md``.
 
     A variant that fails or is interrupted is compared up to where it got. On an interrupt the
     comparison of what was computed is written before KeyboardInterrupt goes on."""

@@ -11,8 +11,8 @@ libcosim runs the SSP package we export with its fixed-step (Jacobi) algorithm. 
    loose coupling error |loose - strong| to leading order. Stated tolerance: per variable
    max|libcosim - loose| <= 1.25 max|loose - strong| (the 25 % is the higher-order remainder,
    < 3 % measured at these steps; where the loose coupling has no error, the disk, 1e-9 of the range:
-   the rounding another process adds to the structure's modal form), and for the slider attitude the difference halves with h
-   (order 0.8 .. 1.3). The recorded bearing outputs are bounded only: libcosim records the
+   the rounding another process adds to the structure's modal form), and for the slider attitude the
+   difference halves with h (order 0.8 .. 1.3). The recorded bearing outputs are bounded only: libcosim records the
    bearing evaluated at the lagged attitude, which cancels part of the first-order term.
 
 The step sizes are below the explicit schemes' stability limit (the 2-step lag halves it against
