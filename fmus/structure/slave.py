@@ -67,7 +67,7 @@ _EXTRA = (
     Var("integrator.modal_form", "parameter", None,
         "Integrate in the reduced model's modal coordinates when its damping is Rayleigh plus low rank "
         "(modal_form.py): a step O(n r) instead of O(n^2), 10-30x faster for 800-1500 DOF; the results "
-        "agree with the dense integration to ~1e-8 of the port peaks but not to the last bits", True,
+        "agree with the dense integration (false) to ~1e-8 of the port peaks but not to the last bits", True,
         "Boolean"),
     Var("integrator.impact_step", "input", None,
         "Take the next step as an impact step (Newmark gamma = 1, beta = 1/2): the end-of-step load acts as a "
