@@ -55,9 +55,9 @@ QUANTITIES = {
     "head_disk_contact_impulse_Ns": 1e-8,      # runs that record coupling.contact_impulse
     "max_contact_event_impulse_Ns": 1e-8,
 }
-VARIANTS = ("base", "half_dt", "tight_tolerance", "tight_contact")
-#: how convergence.md and the command name the refined runs
+#: the refined runs, as convergence.md and the command name them
 LABELS = {"half_dt": "half dt", "tight_tolerance": "tolerance/10", "tight_contact": "contact tolerance/4"}
+VARIANTS = ("base", *LABELS)
 #: the refined run's minimum clearance agrees with the base run's within this fraction of it, or 1 nm
 AGREEMENT = 0.02
 #: stretches of disagreement closer than this (s) are reported as one
@@ -238,13 +238,13 @@ def markdown(results: dict) -> str:
                          f"{'' if until is None else f'{until * 1e3:.4g} ms'} | "
                          f"{'' if agree is None else f'{agree * 1e3:.4g} ms'} | {_stretches(r['apart_s'].get(v))} | "
                          f"{_fmt(s.get('mean_iterations'), '.2f')} | {_fmt(s.get('wall_time_s'), '.0f', ' s')} |")
-        lines += ["", "| value | base | " + " | ".join(f"{LABELS[v]} | change" for v in VARIANTS[1:]) + " |",
-                  "|---|---|" + "---|---|" * len(VARIANTS[1:])]
+        lines += ["", "| value | base | " + " | ".join(f"{label} | change" for label in LABELS.values()) + " |",
+                  "|---|---|" + "---|---|" * len(LABELS)]
         for q in QUANTITIES:
             if q not in r["summaries"].get("base", {}):
                 continue
             row = [q, _fmt(r["summaries"].get("base", {}).get(q), ".5g")]
-            for v in VARIANTS[1:]:
+            for v in LABELS:
                 change = r["changes"].get(v, {}).get(q)
                 row += [_fmt(r["summaries"].get(v, {}).get(q), ".5g"),
                         "" if change is None else f"{change:.2%} {'ok' if change < CRITERION else 'over'}"]
