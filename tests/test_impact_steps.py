@@ -152,11 +152,13 @@ def hertz(mass: float, stiffness: float, speed: float) -> tuple[float, float]:
     return stiffness * delta**1.5, 2.0 * delta / speed * beta(0.4, 0.5) / 2.5
 
 
-def resolved_drop(contact_tolerance: float, impact_input: bool = True, phase: float = 0.5, dt: float = 1e-6):
-    """The slow drop on the soft contact, dropped from ``phase`` of a step's travel above it."""
+def resolved_drop(contact_tolerance: float, impact_input: bool = True, phase: float = 0.5, dt: float = 1e-6,
+                  master: type = Recorded):
+    """The slow drop on the soft contact, dropped from ``phase`` of a step's travel above it, through ``master``
+    (a Recorded master)."""
     slider, contact = Slider(phase * SLOW * dt, impact_input, speed=SLOW), AsperityContact(SOFT)
-    system = Recorded(slider, contact, RampContact(False, 1e5, 180e-6),
-                      CouplingSettings(tolerance=1e-10, max_iterations=200, contact_tolerance=contact_tolerance))
+    system = master(slider, contact, RampContact(False, 1e5, 180e-6),
+                    CouplingSettings(tolerance=1e-10, max_iterations=200, contact_tolerance=contact_tolerance))
     system.start(0.0, 4 * dt, {"static.preload": PRELOAD, "static.pitch_moment": 0.0, "static.roll_moment": 0.0},
                  {}, {})
     peak = 0.0
@@ -228,20 +230,9 @@ def test_the_predicted_contact_error_spares_the_rejected_attempts():
     Hertz's impact as closely, with few of the converged attempts that are then rejected, about as many
     sub-steps and fewer passes."""
     f_max, _ = hertz(MASS, SOFT, SLOW)
-    runs = []
-    for master in (Recorded, Unpredicted):
-        slider, contact = Slider(0.5 * SLOW * 1e-6, True, speed=SLOW), AsperityContact(SOFT)
-        system = master(slider, contact, RampContact(False, 1e5, 180e-6),
-                        CouplingSettings(tolerance=1e-10, max_iterations=200))
-        system.start(0.0, 4e-6, {"static.preload": PRELOAD, "static.pitch_moment": 0.0, "static.roll_moment": 0.0},
-                     {}, {})
-        peak = 0.0
-        for k in range(4):
-            system.step(k * 1e-6, 1e-6)
-            peak = max(peak, system.step_peak_force)
-        runs.append((system, peak, slider.state.v[0]))
-    (predicted, peak, speed), (tried, peak_tried, _) = runs
-    assert peak == pytest.approx(f_max, rel=5e-3) and -speed / SLOW == pytest.approx(-1.0, abs=5e-3)
+    (slider, predicted, peak, _), (_, tried, _, _) = (resolved_drop(CouplingSettings.contact_tolerance, master=m)
+                                                      for m in (Recorded, Unpredicted))
+    assert peak == pytest.approx(f_max, rel=5e-3) and -slider.state.v[0] / SLOW == pytest.approx(-1.0, abs=5e-3)
     # measured: 4 attempts in contact rejected for their contact error against 36, 63 sub-steps against 107,
     # 213 passes against 394
     assert predicted.rejected < tried.rejected / 4
