@@ -519,6 +519,53 @@ def test_a_pass_next_to_an_earlier_one_reuses_its_far_from_anchor_factorization(
     assert np.array_equal(again.P, near.P) and again.counters == near.counters
 
 
+def _converging_passes(tb, eq, offsets):
+    """The passes of one communication step as a converging coupling master makes them: a state 40 us into the
+    shock-like excursion (_shock_like's path), then one pass per offset, each restoring that state and ending
+    off the step's final attitude by ``offset`` times the step's motion. Returns (state, inputs, passes)."""
+    def at(k):
+        t = k * 1e-6
+        bump = math.sin(math.pi * t / 200e-6) ** 2
+        s = math.sin(2 * math.pi * t / 200e-6) * bump
+        return eq.attitude.as_array() + np.array([-5e-9 * s, 10e-6 * bump * bump, 2e-6 * s])
+    state = tb.start(eq.attitude, eq.P)
+    for k in range(1, 41):
+        state = tb.advance(state, Attitude.from_array(at(k)), 1e-6)
+    motion = at(41) - state.attitude
+    inputs = [Attitude.from_array(at(41) + f * motion) for f in offsets]
+    return state, inputs, [tb.advance(state, a, 1e-6) for a in inputs]
+
+
+def test_later_coupling_passes_start_from_the_last_pass_and_repeats_stay_bit_identical(flying):
+    """Warm start (module docstring). Reference: the same passes with solver.warm_start off, where a pass is a
+    function of (state, input) alone. Five passes of one step converging on its input (offsets 10 %, 2 %, 0.4 %,
+    0.08 %, 0 of the step's motion): the last two end nearer to an earlier pass than to the extrapolated attitude,
+    start from that pass moved by S and take fewer chord iterations (measured: 2 2 2 1 1 against 2 2 2 2 2); they
+    agree with the cold passes to the chord tolerance (measured: 2e-5 of it), the others are the cold ones
+    exactly; a repeat of the third pass after the others returns it bit for bit (P, P H, counters), an input
+    1e-15 away from it is not taken for a repeat."""
+    tb0, eq = flying
+    offsets = (0.1, 0.02, 0.004, 0.0008, 0.0)
+    runs = {}
+    for warm in (True, False):
+        tb = TransientBearing(tb0.bearing, tb0.hdi, TransientSettings(warm_start=warm))
+        runs[warm] = (tb, *_converging_passes(tb, eq, offsets))
+    (tb, state, inputs, warm), (tb_cold, _, _, cold) = runs[True], runs[False]
+    chord = {name: [p.counters["chord_iterations"] - state.counters["chord_iterations"] for p in passes]
+             for name, passes in (("warm", warm), ("cold", cold))}
+    assert sum(chord["warm"][1:]) < sum(chord["cold"][1:]) and chord["warm"][0] == chord["cold"][0]
+    assert [p.counters.get("warm_starts", 0) for p in warm] == [0, 0, 0, 1, 1]
+    tol = TransientSettings().tolerance * max(1.0, float(cold[-1].P.max()))
+    for w, c in zip(warm, cold):
+        assert np.array_equal(w.P, c.P) if w.counters.get("warm_starts", 0) == 0 else np.max(np.abs(w.P - c.P)) < tol
+    again = tb.advance(state, inputs[2], 1e-6)
+    assert np.array_equal(again.P, warm[2].P) and np.array_equal(again.PH, warm[2].PH)
+    assert again.counters == warm[2].counters
+    near = tb.advance(state, Attitude.from_array(inputs[2].as_array() * (1 + 1e-15)), 1e-6)
+    assert not np.array_equal(near.P, warm[2].P)    # not a repeat: a warm-started pass of its own
+    assert np.array_equal(tb_cold.advance(state, inputs[2], 1e-6).P, cold[2].P)
+
+
 def test_iterate_refresh_point_and_step_ratio_settings(flying):
     """The session-2 solver stays available (refresh_point = "iterate", max_step_ratio = inf, no Krylov) and agrees
     with the default to the chord tolerance; a sub-step 10x the last one is taken with backward Euler by default

@@ -117,6 +117,10 @@ _PARAMETERS = film_parameter_vars(FMU_GRID) + (
         _TS.krylov_iterations, "Integer"),
     Var("solver.krylov_tolerance", "parameter", "1", "Relative residual of the GMRES solve of a Newton step",
         _TS.krylov_tolerance),
+    Var("solver.warm_start", "parameter", None,
+        "Start a later coupling pass of a step from the converged pressure of the earlier pass nearest to it, when "
+        "nearer than the extrapolation (a pass that repeats an earlier one exactly returns its result)",
+        _TS.warm_start, "Boolean"),
     Var("linearization.interval", "parameter", "s",
         "Simulated time between recomputations of the air film's K and C when read", 1e-4),
     Var("static.use_cache", "parameter", None, "Read and write the static solution cache ($HDDSHOCK_CACHE)", True,
@@ -241,7 +245,8 @@ class ReynoldsBearingSlave(ContractSlave):
                                      substep_clearance=v["solver.substep_clearance"],
                                      max_step_ratio=v["solver.max_step_ratio"],
                                      krylov_iterations=int(v["solver.krylov_iterations"]),
-                                     krylov_tolerance=v["solver.krylov_tolerance"])
+                                     krylov_tolerance=v["solver.krylov_tolerance"],
+                                     warm_start=bool(v["solver.warm_start"]))
         if not (math.isfinite(v["linearization.interval"]) and v["linearization.interval"] >= 0):
             raise ValueError(f"linearization.interval = {v['linearization.interval']!r} s must be >= 0")
         try:

@@ -97,6 +97,20 @@ by far less than that. In a case III landing window 41 % fewer factorizations, 1
 docs/airbearing_dynamic.md). A GMRES failure (rule 2) factorizes at its iterate without keeping
 it: such points served 3 of about 1066 failures in that window (kept until session 10).
 
+Warm start (session 21). The passes of one step differ by the coupling's correction alone, yet each
+started its chord iteration from the same extrapolation of the restored state. A sub-step of a
+communication step is keyed by its step's start state s0, its end time tau after s0, its alpha
+and its order; each pass through it is kept (the last ``KEPT_PASSES``), and a later pass whose end
+attitude is nearer to a kept pass's than to the extrapolated attitude (the largest change at the
+slider's corners) starts from that pass's converged pressure moved by the kept factorization's S,
+P_e + S (a - a_e) (floored at P_e / 2 as the predictor is); otherwise from the extrapolation as the
+first pass does. In case III's flight after the bounces (restored at 2.1 ms, run to 2.6 ms) the
+later passes take 2.8 instead of 4.1 chord iterations per sub-step and the window 12 % less wall
+time; in case I's shock 1.19 instead of 1.27 (docs/airbearing_dynamic.md). A later sub-step of a
+pass starts from another state than the kept pass did; its start is a guess all the same (adding
+that difference to it measured no better). ``warm_start = False`` starts every pass from the
+extrapolation.
+
 Step ratio. Variable-step BDF2 is zero-stable only for step ratios r < 1 + sqrt(2) (Grigorieff
 1983, Numer. Math. 42, 359); a sub-step longer than ``max_step_ratio`` times the last one (the
 first full step after a master halved its steps) is taken with backward Euler, counted in
@@ -111,10 +125,12 @@ Determinism: the refresh point (P, attitude, alpha) is part of the state, the an
 a function of the state, GMRES is deterministic, and factorizations are rebuilt from their point
 when not cached (an iterate point's key is unique to the instance, so a state deserialized
 elsewhere rebuilds its own). A step is therefore a deterministic function of (state, input) and
-of the pass points earlier passes from the same state left: a pass takes the first one kept within
-reach, so restoring a saved state and repeating a step with the same input is bit-identical (the
-first pass of a step finds none, hence a resumed run repeats the uninterrupted one), and a pass
-that took another pass's point differs from one that factorized its own by the chord tolerance.
+of what earlier passes from the same state left: the pass points (a pass takes the first one kept
+within reach) and the kept passes of the warm start. A sub-step that repeats a kept pass exactly
+(the same start state, end attitude and length) returns that pass's result, so restoring a saved
+state and repeating a step with the same input is bit-identical; the first pass of a step finds
+neither, hence a resumed run repeats the uninterrupted one; and a pass that took another pass's
+point or start differs from one that did not by the chord tolerance.
 
 Contact: the Reynolds film spacing is floored at ``min_film`` (a fraction of a nanometre, below
 the roughness scale where the smooth-film equation ends); where the slider reaches or penetrates
@@ -333,6 +349,8 @@ class FilmBearing(AirBearing):
 
 #: where refresh rule 1 builds the new Jacobian (module docstring, "Refresh point")
 REFRESH_POINTS = ("anchored", "iterate")
+#: passes kept per sub-step for the warm start and for repeats (a rollback repeats one of them bit-identically)
+KEPT_PASSES = 8
 #: rule 1 preconditions Newton-Krylov with the anchored LU up to this multiple of the refresh distance
 KRYLOV_REACH = 3.0
 
@@ -357,6 +375,7 @@ class TransientSettings:
     max_step_ratio: float = 1 + math.sqrt(2)   # BDF2 up to this sub-step ratio (zero-stability); backward Euler above
     krylov_iterations: int = 10      # Newton steps by GMRES preconditioned with the kept LU, at most this many
     krylov_tolerance: float = 1e-3   # GMRES: relative residual of the Newton equation (inexact Newton)
+    warm_start: bool = True          # a later coupling pass of a step may start from an earlier pass's pressure
 
     def __post_init__(self):
         checks = (("solver.tolerance", self.tolerance, 0.0, 1e-3),
@@ -482,6 +501,41 @@ class TransientState:
         _freeze_arrays(self)
 
 
+#: what a sub-step depends on besides its end attitude and length
+_SUBSTEP_INPUTS = ("attitude", "P", "PH", "P_old", "PH_old", "attitude_old", "P_older", "attitude_older")
+
+
+@dataclass(frozen=True)
+class EarlierPass:
+    """A coupling pass through a sub-step of a communication step: where it started, where it ended, and its
+    result, kept for the later passes of the step (module docstring, "Warm start")."""
+
+    start: TransientState
+    a_end: np.ndarray
+    dt: float
+    result: TransientState
+
+    def repeated_by(self, s: TransientState, a_end: np.ndarray, dt: float) -> bool:
+        """Whether the sub-step from ``s`` to ``a_end`` in ``dt`` is this one exactly (a rollback's repeat)."""
+        start = self.start
+        if dt != self.dt or not np.array_equal(a_end, self.a_end):
+            return False
+        if (s.time, s.dt_last, s.dt_before) != (start.time, start.dt_last, start.dt_before):
+            return False
+        if (s.jacobian and s.jacobian.key) != (start.jacobian and start.jacobian.key):
+            return False
+        return all(getattr(s, f) is getattr(start, f) or np.array_equal(getattr(s, f), getattr(start, f))
+                   for f in _SUBSTEP_INPUTS)
+
+    def replayed_from(self, s: TransientState) -> TransientState:
+        """The stored result, its counters those of ``s`` plus the work this pass counted."""
+        before, after = self.start.counters, self.result.counters
+        counters = dict(s.counters)
+        for name, value in after.items():
+            counters[name] = counters.get(name, 0) + value - before.get(name, 0)
+        return replace(self.result, counters=counters)
+
+
 @dataclass(frozen=True)
 class TransientLoads:
     """Bearing load at a state (SI): totals and parts, each (F, Mp, Mr) about the trailing-edge centre."""
@@ -496,8 +550,9 @@ class TransientLoads:
 class TransientBearing:
     """BDF2 time stepping of a FilmBearing with head-disk forces (module docstring).
 
-    Functional: :meth:`advance` maps (state, end-of-step attitude, step) to a new state and never
-    changes its input state; the factorization cache is keyed by the state's JacobianPoint.
+    :meth:`advance` maps (state, end-of-step attitude, step) to a new state and never changes its input
+    state; the factorization cache is keyed by the state's JacobianPoint, the passes kept for later passes
+    of a step by the step's start state (module docstring, "Warm start" and "Determinism").
     """
 
     def __init__(self, bearing: FilmBearing, hdi: HdiModel, settings: TransientSettings = TransientSettings()):
@@ -517,6 +572,8 @@ class TransientBearing:
         #: the iterate points refresh rule 1 built in each sub-step (by its anchored point's key), for the later
         #: passes of the same step ("Pass points")
         self._pass_points: OrderedDict[str, list[JacobianPoint]] = OrderedDict()
+        #: the passes through each sub-step (by its sub-step key), for the later passes of the step ("Warm start")
+        self._earlier_passes: OrderedDict[tuple, list[EarlierPass]] = OrderedDict()
 
     # ------------------------------------------------------------------ start
     def start(self, attitude: Attitude, P: np.ndarray, t0: float = 0.0) -> TransientState:
@@ -572,9 +629,6 @@ class TransientBearing:
     def _substep(self, s: TransientState, a_end: np.ndarray, dt: float, order: int = 2,
                  anchor: tuple | None = None) -> TransientState:
         b, cfg = self.bearing, self.settings
-        att = Attitude.from_array(a_end)
-        Hf, Hc, h_node = b.spacing_fields(att)
-        Hf = b.face_film(Hf)
         dtau = self.omega * dt
         counters = dict(s.counters)
         if order == 2 and s.dt_last > 0 and dt > cfg.max_step_ratio * s.dt_last:
@@ -583,9 +637,22 @@ class TransientBearing:
         if order == 2:
             r = dt / s.dt_last if s.dt_last > 0 else 1.0
             alpha = (1 + 2 * r) / ((1 + r) * dtau)
+        else:
+            alpha = 1.0 / dtau
+        # the sub-step's key: its step's start state (the array of its pressure, which every restored copy of
+        # that state shares and the kept passes keep alive), its end time within the step, alpha and order
+        key = (id(anchor[0].P), anchor[1], alpha, order) if anchor is not None and cfg.warm_start else None
+        earlier = self._earlier_passes.get(key, []) if key is not None else []
+        for done in earlier:
+            if done.repeated_by(s, a_end, dt):
+                return done.replayed_from(s)
+        if order == 2:
             history = ((1 + r) * s.PH - r * r / (1 + r) * s.PH_old) / dtau
         else:
-            alpha, history = 1.0 / dtau, s.PH / dtau
+            history = s.PH / dtau
+        att = Attitude.from_array(a_end)
+        Hf, Hc, h_node = b.spacing_fields(att)
+        Hf = b.face_film(Hf)
         term = TimeTerm(b.sigma, alpha, history)
         mask = self._mask
         jac = s.jacobian
@@ -613,11 +680,20 @@ class TransientBearing:
                 jac = self._pass_point(point, s.P, att, alpha, clearance, counters, reason)
         lu, S = self._factors(jac)
         # predictor: extrapolation through the last three sub-steps plus the sensitivity response to the
-        # part of the attitude increment that the same extrapolation of the attitude did not foresee
+        # part of the attitude increment that the same extrapolation of the attitude did not foresee; or, in
+        # a later pass of the step, the nearest earlier pass's pressure moved by S to this pass's attitude,
+        # when that pass ended nearer to this one's attitude than the extrapolation does ("Warm start")
         w2, w1, w0 = _extrapolation_weights(dt, s.dt_last, s.dt_before)
         surprise = a_end - (w2 * s.attitude + w1 * s.attitude_old + w0 * s.attitude_older)
-        P = w2 * s.P + w1 * s.P_old + w0 * s.P_older + surprise[0] * S[0] + surprise[1] * S[1] + surprise[2] * S[2]
-        P = np.maximum(P, 0.5 * s.P)
+        nearest = min(earlier, key=lambda e: self._corner_motion(a_end - e.a_end), default=None)
+        if nearest is not None and self._corner_motion(a_end - nearest.a_end) < self._corner_motion(surprise):
+            d = a_end - nearest.a_end
+            P = nearest.result.P + d[0] * S[0] + d[1] * S[1] + d[2] * S[2]
+            P = np.maximum(P, 0.5 * nearest.result.P)
+            counters["warm_starts"] = counters.get("warm_starts", 0) + 1
+        else:
+            P = w2 * s.P + w1 * s.P_old + w0 * s.P_older + surprise[0] * S[0] + surprise[1] * S[1] + surprise[2] * S[2]
+            P = np.maximum(P, 0.5 * s.P)
         k = total = 0
         last = math.inf
         stalled_at = None
@@ -694,10 +770,18 @@ class TransientBearing:
                 fresh, last = False, step
         PH = P * Hc.ravel()
         counters["substeps"] += 1
-        return replace(s, time=s.time + dt, attitude=a_end, P=P, PH=PH, P_old=s.P, PH_old=s.PH,
-                       attitude_old=s.attitude, P_older=s.P_old, attitude_older=s.attitude_old,
-                       dt_last=dt, dt_before=s.dt_last,
-                       min_clearance=float(h_node.min()), jacobian=jac, counters=counters)
+        result = replace(s, time=s.time + dt, attitude=a_end, P=P, PH=PH, P_old=s.P, PH_old=s.PH,
+                         attitude_old=s.attitude, P_older=s.P_old, attitude_older=s.attitude_old,
+                         dt_last=dt, dt_before=s.dt_last,
+                         min_clearance=float(h_node.min()), jacobian=jac, counters=counters)
+        if key is not None:
+            kept = self._earlier_passes.setdefault(key, [])
+            kept.append(EarlierPass(s, a_end.copy(), dt, result))
+            del kept[:-KEPT_PASSES]
+            self._earlier_passes.move_to_end(key)
+            while len(self._earlier_passes) > 2 * cfg.max_substeps:
+                self._earlier_passes.popitem(last=False)
+        return result
 
     def _relative_motion(self, da: np.ndarray, a: np.ndarray) -> float:
         """The sub-step rule's measure of an attitude change da that ends at the attitude a (1): the largest
