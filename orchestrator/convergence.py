@@ -10,9 +10,10 @@ change from the base run:
     change = |value(refined) - value(base)| / max(|value(base)|, floor)
 
 with floors that keep quantities crossing zero meaningful (1 um for displacements, 1 nm for
-clearances, 1 mN for forces, 10 nN s for contact impulses). The peaks are taken from the time
-series over the span both runs reached, so an interrupted variant is still compared up to where it
-got (``compared_until_s``).
+clearances, 1 mN for forces, 10 nN s for contact impulses, 1 us for the first ramp contact's time);
+the events (ramp contact, lift-off, head-disk contact) are 0 or 1, so a change of them is 100 %. The
+peaks are taken from the time series over the span both runs reached, so an interrupted variant is
+still compared up to where it got (``compared_until_s``).
 The defaults of ``hddshock run`` are the coarsest (dt, tol, ctol) whose changes stay below 2 %.
 
 Where the slider lands and bounces, two runs follow each other only so far (a landing is chaotic
@@ -21,6 +22,13 @@ run's minimum clearance stays within AGREEMENT of the base run's (on the base ru
 refined run interpolated linearly): peaks reached after it come from a different trajectory;
 ``apart_s`` lists the stretches where they disagree (a corner contact's depth can differ by a
 nanometre and the runs agree again in the lift-off that follows).
+
+A peak is one event's, but a sum over the run (the head-disk contact impulse, SUMS) adds up every
+contact of a chaotic stretch too: after case III's five bounces the runs settle through 4 to 27
+small contacts of 5-15 nN s each, a different sequence in each run (docs/study.md, "Session 21").
+A sum is therefore judged up to ``parted_s``, the start of the last stretch where the runs
+disagree (the common end when they never do): over the span where they follow one trajectory but
+for short excursions. Its change over the whole span is reported beside it (``whole_span_changes``).
 
 Variants side by side: the runs are independent, so ``workers`` of them run at a time
 (orchestrator/workers.py). A variant whose folder already holds a completed run of the same
@@ -54,7 +62,13 @@ QUANTITIES = {
     "base_displacement_pivot_max_m": 1e-6,
     "head_disk_contact_impulse_Ns": 1e-8,      # runs that record coupling.contact_impulse
     "max_contact_event_impulse_Ns": 1e-8,
+    "ramp_contact_first_time_s": 1e-6,
+    "ramp_contact": 1.0,                       # events: 0 or 1
+    "liftoff": 1.0,
+    "head_disk_contact": 1.0,
 }
+#: the values that add up over a run: judged up to where the runs last part (module docstring)
+SUMS = ("head_disk_contact_impulse_Ns",)
 #: the refined runs, as convergence.md and the command name them
 LABELS = {"half_dt": "half dt", "tight_tolerance": "tolerance/10", "tight_contact": "contact tolerance/4"}
 VARIANTS = ("base", *LABELS)
@@ -67,9 +81,13 @@ CRITERION = 0.02
 
 
 def relative_changes(base: dict, refined: dict) -> dict[str, float]:
-    """The change of each of QUANTITIES both have (module docstring)."""
-    return {q: abs(refined[q] - base[q]) / max(abs(base[q]), floor) for q, floor in QUANTITIES.items()
-            if q in base and q in refined}
+    """The change of each of QUANTITIES both have (module docstring); a time that is None in one run (no ramp
+    contact) and not in the other is a change of 100 %."""
+    def change(q: str, floor: float) -> float:
+        if base[q] is None or refined[q] is None:
+            return 0.0 if base[q] is refined[q] else 1.0
+        return abs(refined[q] - base[q]) / max(abs(base[q]), floor)
+    return {q: change(q, floor) for q, floor in QUANTITIES.items() if q in base and q in refined}
 
 
 def variant_settings(settings: RunSettings) -> dict[str, RunSettings]:
@@ -147,7 +165,8 @@ def compare(case: Case, runs: dict[str, Path], settings: RunSettings) -> dict:
     result = {"case": case.name, "dt_s": settings.dt, "tolerance": settings.coupling.tolerance,
               "contact_tolerance": contact_tolerance(settings.coupling),
               "status": {name: summaries[name]["status"] if name in runs else "not run" for name in VARIANTS},
-              "summaries": {}, "changes": {}, "compared_until_s": {}, "agree_until_s": {}, "apart_s": {}}
+              "summaries": {}, "changes": {}, "compared_until_s": {}, "agree_until_s": {}, "apart_s": {},
+              "parted_s": {}, "whole_span_changes": {}}
     if "base" not in runs:
         return result
     series = {name: read_csv(folder / "timeseries.csv") for name, folder in runs.items()}
@@ -162,10 +181,16 @@ def compare(case: Case, runs: dict[str, Path], settings: RunSettings) -> dict:
                                               "mean_iterations": summaries[name]["coupling"]["mean_iterations"],
                                               "wall_time_s": summaries[name]["wall_time_s"]}
         if name != "base":
-            result["changes"][name] = relative_changes(_peaks(base, until), values)
+            changes = relative_changes(_peaks(base, until), values)
+            stretches = apart(base, refined)
+            parted = stretches[-1][0] if stretches else float(until)
+            sums = relative_changes(_sums(base, parted), _sums(refined, parted))
+            result["whole_span_changes"][name] = {q: changes[q] for q in sums}
+            result["changes"][name] = changes | sums
             result["compared_until_s"][name] = float(until)
             result["agree_until_s"][name] = agree_until(base, refined)
-            result["apart_s"][name] = apart(base, refined)
+            result["apart_s"][name] = stretches
+            result["parted_s"][name] = float(parted)
     return result
 
 
@@ -208,6 +233,14 @@ def _peaks(series: dict, until: float) -> dict:
     return values
 
 
+def _sums(series: dict, until: float) -> dict:
+    """The SUMS a run records, up to ``until`` (s; the last sample not after it)."""
+    if "coupling.contact_impulse" not in series:
+        return {}
+    n = int(np.searchsorted(series["time"], until * (1 + 1e-12), side="right"))
+    return {"head_disk_contact_impulse_Ns": float(series["coupling.contact_impulse"][n - 1])}
+
+
 def _write(out_dir: Path, results: dict) -> None:
     out_dir.mkdir(parents=True, exist_ok=True)
     (out_dir / "convergence.json").write_text(json.dumps(results, indent=2) + "\n")
@@ -220,34 +253,37 @@ def markdown(results: dict) -> str:
              f"Change = |refined - base| / max(|base|, floor); criterion {CRITERION:.0%}. Peaks over the span "
              "both runs reached; 'agree until': the refined run's minimum clearance within "
              f"{AGREEMENT:.0%} (or 1 nm) of the base run's up to then; 'apart': where it is not (stretches less "
-             f"than {MERGE_GAP * 1e6:g} us apart joined).", ""]
+             f"than {MERGE_GAP * 1e6:g} us apart joined); 'parted': the start of the last such stretch. Sums over "
+             f"the run ({', '.join(SUMS)}) are judged up to 'parted' (the values shown are the whole span's). "
+             "Events: yes or no.", ""]
     for name, r in results.items():
         ctol = r.get("contact_tolerance")
         lines += [f"## Case {name} (dt = {r['dt_s']:g} s, tolerance {r['tolerance']:g}"
                   f"{'' if ctol is None else f', contact tolerance {ctol:g}'})", ""]
-        lines += ["| run | status | reached | compared to | agree until | apart | passes/step | wall |",
-                  "|---|---|---|---|---|---|---|---|"]
+        lines += ["| run | status | reached | compared to | agree until | apart | parted | passes/step | wall |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        ms = lambda t: "" if t is None else f"{t * 1e3:.4g} ms"
         for v in VARIANTS:
             s = r["summaries"].get(v)
             if s is None:
-                lines.append(f"| {v} | {r['status'][v]} | | | | | | |")
+                lines.append(f"| {v} | {r['status'][v]} | | | | | | | |")
                 continue
-            until = r["compared_until_s"].get(v)
-            agree = r["agree_until_s"].get(v)
-            lines.append(f"| {v} | {r['status'][v]} | {s['t_reached_s'] * 1e3:.4g} ms | "
-                         f"{'' if until is None else f'{until * 1e3:.4g} ms'} | "
-                         f"{'' if agree is None else f'{agree * 1e3:.4g} ms'} | {_stretches(r['apart_s'].get(v))} | "
+            lines.append(f"| {v} | {r['status'][v]} | {ms(s['t_reached_s'])} | {ms(r['compared_until_s'].get(v))} | "
+                         f"{ms(r['agree_until_s'].get(v))} | {_stretches(r['apart_s'].get(v))} | "
+                         f"{ms(r.get('parted_s', {}).get(v))} | "
                          f"{_fmt(s.get('mean_iterations'), '.2f')} | {_fmt(s.get('wall_time_s'), '.0f', ' s')} |")
         lines += ["", "| value | base | " + " | ".join(f"{label} | change" for label in LABELS.values()) + " |",
                   "|---|---|" + "---|---|" * len(LABELS)]
         for q in QUANTITIES:
             if q not in r["summaries"].get("base", {}):
                 continue
-            row = [q, _fmt(r["summaries"].get("base", {}).get(q), ".5g")]
+            row = [q, _value(r["summaries"]["base"][q])]
             for v in LABELS:
                 change = r["changes"].get(v, {}).get(q)
-                row += [_fmt(r["summaries"].get(v, {}).get(q), ".5g"),
-                        "" if change is None else f"{change:.2%} {'ok' if change < CRITERION else 'over'}"]
+                whole = r.get("whole_span_changes", {}).get(v, {}).get(q)
+                row += [_value(r["summaries"].get(v, {}).get(q, "")),
+                        "" if change is None else f"{change:.2%} {'ok' if change < CRITERION else 'over'}"
+                        + ("" if whole is None else f" to {r['parted_s'][v] * 1e3:.4g} ms (whole span {whole:.2%})")]
             lines.append("| " + " | ".join(row) + " |")
         lines.append("")
     return "\n".join(lines)
@@ -262,3 +298,10 @@ def _stretches(spans: list | None, shown: int = 6) -> str:
 
 def _fmt(value, spec: str, unit: str = "") -> str:
     return "" if value is None else f"{value:{spec}}{unit}"
+
+
+def _value(value) -> str:
+    """A summary value in the table: an event yes or no, a time that did not occur 'none'."""
+    if isinstance(value, bool):
+        return "yes" if value else "no"
+    return "none" if value is None else value if isinstance(value, str) else f"{value:.5g}"

@@ -187,10 +187,12 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
 
 
 def peak_values(col, upto: slice) -> dict:
-    """The peak values summary.json reports, over the samples ``upto`` (``col(name)``: a recorded column)."""
+    """The peak values summary.json reports, and its events (ramp contact and its first time, lift-off,
+    head-disk contact), over the samples ``upto`` (``col(name)``: a recorded column)."""
     clearance = col("bearing.min_clearance")[upto]
     ramp_force = np.maximum(col("ramp.top_force"), col("ramp.bottom_force"))[upto]
-    return {
+    touching = np.flatnonzero(ramp_force > 0.0)
+    peaks = {
         "max_disk_displacement_m": float(np.max(np.abs(col("disk.displacement")[upto]))),
         "min_clearance_m": float(np.min(lowest_clearances(col)[upto])),
         "max_clearance_m": float(np.max(clearance)),
@@ -198,6 +200,12 @@ def peak_values(col, upto: slice) -> dict:
         "max_ramp_contact_force_N": float(np.max(ramp_force)),
         "base_displacement_spindle_max_m": float(np.max(np.abs(col("base.displacement_spindle")[upto]))),
         "base_displacement_pivot_max_m": float(np.max(np.abs(col("base.displacement_pivot")[upto]))),
+    }
+    return peaks | {
+        "ramp_contact": bool(touching.size),
+        "ramp_contact_first_time_s": float(col("time")[upto][touching[0]]) if touching.size else None,
+        "liftoff": bool(peaks["max_clearance_m"] > LIFTOFF_CLEARANCE),
+        "head_disk_contact": bool(peaks["max_contact_force_N"] > 0.0 or peaks["min_clearance_m"] <= 0.0),
     }
 
 
@@ -232,8 +240,6 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
     """
     col = rec.column
     t = col("time")
-    ramp_force = np.maximum(col("ramp.top_force"), col("ramp.bottom_force"))
-    in_contact = np.flatnonzero(ramp_force > 0.0)
     iterations = col("coupling.iterations")[1:]
     tilt_history = np.maximum(np.abs(col("slider.pitch")), np.abs(col("slider.roll")))
     tilt = float(np.max(tilt_history))
@@ -271,18 +277,18 @@ def summarize(case: Case, rec: Recorder, settings: RunSettings, static: dict, st
         "min_clearance_m": peaks["min_clearance_m"],
         "max_clearance_m": peaks["max_clearance_m"],
         "max_contact_force_N": peaks["max_contact_force_N"],
-        "ramp_contact": bool(in_contact.size),
-        "ramp_contact_first_time_s": float(t[in_contact[0]]) if in_contact.size else None,
+        "ramp_contact": peaks["ramp_contact"],
+        "ramp_contact_first_time_s": peaks["ramp_contact_first_time_s"],
         "max_ramp_contact_force_N": peaks["max_ramp_contact_force_N"],
         "base_displacement_spindle_max_m": peaks["base_displacement_spindle_max_m"],
         "base_displacement_pivot_max_m": peaks["base_displacement_pivot_max_m"],
-        "liftoff": bool(peaks["max_clearance_m"] > LIFTOFF_CLEARANCE),
+        "liftoff": peaks["liftoff"],
         "max_slider_tilt_rad": tilt,
         "max_slider_speed_m_s": float(np.max(np.abs(col("slider.flying_height_rate")))),
         "warnings": warnings,
         "modelled_until_s": first,
         "modelled_span": modelled_span,
-        "head_disk_contact": bool(peaks["max_contact_force_N"] > 0.0 or peaks["min_clearance_m"] <= 0.0),
+        "head_disk_contact": peaks["head_disk_contact"],
         "head_disk_contact_impulse_Ns": float(col("coupling.contact_impulse")[-1]),
         "head_disk_contact_events": len(events),
         "max_contact_event_impulse_Ns": max((e["impulse_Ns"] for e in events), default=0.0),

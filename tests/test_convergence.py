@@ -145,3 +145,48 @@ def test_values_over_the_criterion_are_named(study, built_fmus, tmp_path, capsys
     assert row.split("|")[4].strip().endswith("over") and row.split("|")[6].strip().endswith("ok")
     result = json.loads((out / "convergence.json").read_text())["I"]
     assert result["changes"]["half_dt"]["max_disk_displacement_m"] > 0.02
+
+
+def test_a_sum_is_judged_up_to_where_the_runs_last_part(study, built_fmus, tmp_path, capsys):
+    """Reference: hand-made histories in the study's runs (reused). The half-step run's minimum clearance
+    is made 3 nm off the base run's from 60 us on (so they part there for good) and both get a contact
+    impulse: 100 nN s between 20 and 40 us in both, and in the half-step run 50 nN s more after 70 us (a
+    tail the base run does not have). The impulse is judged up to 60 us (no change), its whole-span change
+    (50 %) is reported beside it and named by the command; the same extra impulse before the parting
+    (at 50 us) is judged and over."""
+    import shutil
+
+    def edit(path, change):
+        header, *rows = path.read_text().splitlines()
+        names = header.split(",")
+        data = np.array([[float(x) for x in r.split(",")] for r in rows])
+        change(data, {n.split(" [")[0]: k for k, n in enumerate(names)})
+        np.savetxt(path, data, delimiter=",", header=header, comments="", fmt="%.10g")
+
+    def impulse(extra_from):
+        def change(data, k):
+            t = data[:, k["time"]]
+            data[:, k["coupling.contact_impulse"]] = 1e-7 * np.clip((t - 20e-6) / 20e-6, 0, 1)
+            if extra_from is not None:
+                data[:, k["coupling.contact_impulse"]] += 5e-8 * (t > extra_from)
+                data[:, k["bearing.min_clearance"]] += 3e-9 * (t >= 60e-6)
+        return change
+
+    for extra_from, judged in ((70e-6, "ok"), (50e-6, "over")):
+        out = tmp_path / f"tail_{extra_from}"
+        shutil.copytree(study, out)
+        for name in VARIANTS:
+            edit(out / "I" / name / "I" / "timeseries.csv", impulse(extra_from if name == "half_dt" else None))
+        assert _study(built_fmus, out, "--reuse") == 0
+        printed = capsys.readouterr().out
+        result = json.loads((out / "convergence.json").read_text())["I"]
+        assert result["parted_s"]["half_dt"] == pytest.approx(60e-6, abs=1e-6)
+        assert result["parted_s"]["tight_tolerance"] == pytest.approx(T_END)    # never part
+        assert result["whole_span_changes"]["half_dt"]["head_disk_contact_impulse_Ns"] == pytest.approx(0.5)
+        judged_change = result["changes"]["half_dt"]["head_disk_contact_impulse_Ns"]
+        assert judged_change == (0.0 if judged == "ok" else pytest.approx(0.5))
+        assert "head_disk_contact_impulse_Ns: judged up to where the runs last part" in printed
+        assert ("over 2%: head_disk_contact_impulse_Ns" in printed) == (judged == "over")
+        row = next(line for line in (out / "convergence.md").read_text().splitlines()
+                   if line.startswith("| head_disk_contact_impulse_Ns |"))
+        assert f"{judged} to 0.06 ms (whole span 50.00%)" in row.split("|")[4]

@@ -74,6 +74,11 @@ def handle(args) -> int:
         if over:
             print(f"  over {CRITERION:.0%}: {', '.join(over)} (runs agree until "
                   f"{', '.join(f'{t * 1e3:.4g} ms' for t in result['agree_until_s'].values())}; convergence.md)")
+        whole = result["whole_span_changes"]
+        for q in sorted({q for c in whole.values() for q, v in c.items() if v >= CRITERION}):
+            print(f"  {q}: judged up to where the runs last part "
+                  f"({', '.join(f'{t * 1e3:.4g} ms' for t in result['parted_s'].values())}); over the whole span "
+                  f"{', '.join(f'{c[q] * 100:.2f} %' for c in whole.values())} (convergence.md)")
         failed |= any(s != "completed" for s in result["status"].values())
     print(f"written: {out / 'convergence.json'}, {out / 'convergence.md'}")
     return 1 if failed else 0
