@@ -2,10 +2,10 @@
 ``hddshock convergence``, as :class:`Job` s that differ in their settings too).
 
 The cases share nothing but their FMU files and the output folder (each writes its own
-``<out>/<case>/``), so on a machine with two cores cases II and III of the study (12 and 15 minutes)
-run at the same time. Runs start longest first (:func:`start_order`, by TYPICAL_WALL_S and the
-step), so case I (under a minute) follows on the first free worker and
-the study takes about as long as its longest case, not the longest plus the shortest. The pool is
+``<out>/<case>/``), so on a machine with two cores case III of the study (about 4.5 minutes) runs
+beside cases II and I (about 1 and 0.75 minutes, one after the other). Runs start longest first
+(:func:`start_order`, by TYPICAL_WALL_S and the step), so the study takes about as long as its
+longest case, not the longest plus the shortest. The pool is
 :class:`concurrent.futures.ProcessPoolExecutor` with *spawned* workers (no state of the parent's
 FMUs leaks into them); each worker runs :func:`orchestrator.run.run_case` exactly as the
 sequential loop does, so a case gives the same bit-identical time series either way.
@@ -40,7 +40,7 @@ from .run import RunSettings, run_case
 
 #: s, about what 5 ms of each of the paper's cases take at the default settings and models on two cores
 #: (the session-20 runs, docs/study.md); only to start the longest runs first. Other case names: 60 s
-TYPICAL_WALL_S = {"I": 51.0, "II": 82.0, "III": 318.0}
+TYPICAL_WALL_S = {"I": 42.0, "II": 66.0, "III": 271.0}
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _MASKS = hasattr(signal, "pthread_sigmask")
 
