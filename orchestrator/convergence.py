@@ -24,7 +24,7 @@ refined run interpolated linearly): peaks reached after it come from a different
 nanometre and the runs agree again in the lift-off that follows).
 
 A peak is one event's, but a sum over the run (the head-disk contact impulse, SUMS) adds up every
-contact of a chaotic stretch too: after case III's five bounces the runs settle through 4 to 27
+contact of a chaotic stretch too: after case III's five bounces the runs settle through 3 to 27
 small contacts of 5-15 nN s each, a different sequence in each run (docs/study.md, "Session 21").
 A sum is therefore judged up to ``parted_s``, the start of the last stretch where the runs
 disagree (the common end when they never do): over the span where they follow one trajectory but
