@@ -536,7 +536,7 @@ def _converging_passes(tb, eq, offsets):
     return state, inputs, [tb.advance(state, a, 1e-6) for a in inputs]
 
 
-def test_later_coupling_passes_start_from_the_last_pass_and_repeats_stay_bit_identical(flying):
+def test_later_coupling_passes_start_from_the_nearest_earlier_pass_and_repeats_stay_bit_identical(flying):
     """Warm start (module docstring). Reference: the same passes with solver.warm_start off, where a pass is a
     function of (state, input) alone. Five passes of one step converging on its input (offsets 10 %, 2 %, 0.4 %,
     0.08 %, 0 of the step's motion): the last two end nearer to an earlier pass than to the extrapolated attitude,
