@@ -222,13 +222,18 @@ def worst_change(result: dict) -> float:
     return max(changes) if changes else math.nan
 
 
+def _samples_until(series: dict, until: float) -> int:
+    """How many samples of a run lie at or before ``until`` (s; a time of the other run, to its rounding)."""
+    return int(np.searchsorted(series["time"], until * (1 + 1e-12), side="right"))
+
+
 def _peaks(series: dict, until: float) -> dict:
     """The peak values, and the contact impulses where the run records them, up to ``until``."""
-    n = int(np.searchsorted(series["time"], until, side="right"))
+    n = _samples_until(series, until)
     values = peak_values(lambda name: series[name], slice(0, n))
     if "coupling.contact_impulse" in series:
         events = contact_events(lambda name: series[name][:n])
-        values["head_disk_contact_impulse_Ns"] = float(series["coupling.contact_impulse"][n - 1])
+        values |= _sums(series, until)
         values["max_contact_event_impulse_Ns"] = max((e["impulse_Ns"] for e in events), default=0.0)
     return values
 
@@ -237,7 +242,7 @@ def _sums(series: dict, until: float) -> dict:
     """The SUMS a run records, up to ``until`` (s; the last sample not after it)."""
     if "coupling.contact_impulse" not in series:
         return {}
-    n = int(np.searchsorted(series["time"], until * (1 + 1e-12), side="right"))
+    n = _samples_until(series, until)
     return {"head_disk_contact_impulse_Ns": float(series["coupling.contact_impulse"][n - 1])}
 
 
