@@ -685,8 +685,9 @@ class TransientBearing:
         # when that pass ended nearer to this one's attitude than the extrapolation does ("Warm start")
         w2, w1, w0 = _extrapolation_weights(dt, s.dt_last, s.dt_before)
         surprise = a_end - (w2 * s.attitude + w1 * s.attitude_old + w0 * s.attitude_older)
-        nearest = min(earlier, key=lambda e: self._corner_motion(a_end - e.a_end), default=None)
-        if nearest is not None and self._corner_motion(a_end - nearest.a_end) < self._corner_motion(surprise):
+        away, nearest = min(((self._corner_motion(a_end - e.a_end), e) for e in earlier), key=lambda x: x[0],
+                            default=(math.inf, None))
+        if away < self._corner_motion(surprise):
             d = a_end - nearest.a_end
             P = nearest.result.P + d[0] * S[0] + d[1] * S[1] + d[2] * S[2]
             P = np.maximum(P, 0.5 * nearest.result.P)
