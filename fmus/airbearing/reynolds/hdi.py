@@ -302,6 +302,7 @@ class HdiModel:
         self._corner_arms = corner_arms(design)
         self._velocity_for = None
         self._velocity = None
+        self._gradient_weights = None
 
     def spacing(self, attitude: Attitude) -> np.ndarray:
         """Spacing (m) at the near-disk sub-cells."""
@@ -351,11 +352,14 @@ class HdiModel:
                   film_floor: float = 0.0) -> np.ndarray:
         """(F_x, F_y) (N) of the air shear on the slider for a nodal pressure field (Pa, (nx, ny)).
 
-        Spacings below ``film_floor`` (contact) are raised to it, as in the Reynolds film.
+        Spacings below ``film_floor`` (contact) are raised to it, as in the Reynolds film. The Poiseuille
+        part, -(1/2) sum_i (int_cell h dA)_i (grad p)_i, is taken by _poiseuille_weights where no spacing is
+        floored (linear in the attitude and in p), by np.gradient of p otherwise.
         """
         d, cells = self.design, self.cells
         h = cells.samples.spacing(attitude)
-        if h.min() < film_floor:
+        floored = h.min() < film_floor
+        if floored:
             h = np.maximum(h, film_floor)
         if self._velocity_for != conditions:   # the disk velocity times the sub-cell area, kept per conditions
             ux, uy = conditions.disk_velocity(cells.samples.x, cells.samples.y, d.length, d.width)
@@ -366,7 +370,31 @@ class HdiModel:
         pa = conditions.ambient_pressure
         two_lam = (2.0 * conditions.mean_free_path * pa) / np.maximum(p.ravel(), 1e-3 * pa)   # 2 lambda per node
         couette = conditions.viscosity / (h + two_lam[cells.owner])
-        gx, gy = np.gradient(p.reshape(cells.shape), cells.x, cells.y)
-        h_area = np.bincount(cells.owner, weights=h * cells.area, minlength=cells.node_area.size)   # int h dA per cell
-        return np.array([float((couette * ux_area).sum()) - 0.5 * float((h_area * gx.ravel()).sum()),
-                         float((couette * uy_area).sum()) - 0.5 * float((h_area * gy.ravel()).sum())])
+        if floored:
+            gx, gy = np.gradient(p.reshape(cells.shape), cells.x, cells.y)
+            h_area = np.bincount(cells.owner, weights=h * cells.area, minlength=cells.node_area.size)   # int h dA
+            poiseuille = (float((h_area * gx.ravel()).sum()), float((h_area * gy.ravel()).sum()))
+        else:
+            a, flat = attitude.as_array(), p.ravel()
+            poiseuille = tuple(float(((W[0] + a[0] * W[1] + a[1] * W[2] + a[2] * W[3]) * flat).sum())
+                               for W in self._poiseuille_weights())
+        return np.array([float((couette * ux_area).sum()) - 0.5 * poiseuille[0],
+                         float((couette * uy_area).sum()) - 0.5 * poiseuille[1]])
+
+    def _poiseuille_weights(self) -> tuple[np.ndarray, np.ndarray]:
+        """(W_x, W_y), each (4, nx ny): sum_i (int_cell h dA)_i (grad p)_i = sum_k a_k (W_k . p), a = (1, h, pitch, roll).
+
+        With the spacing unfloored, int_cell h dA = sum_k a_k B_k, B_k the cell sums of s_k dA over the sub-cells,
+        s = (static spacing, 1, L - x, y - W/2); np.gradient is linear, grad_x p = D_x p along x and
+        grad_y p = p D_y^T along y (D the 1-D operators, np.gradient of the identity), so
+        sum_i B_i (D_x p)_i = (D_x^T B) . p and sum_i B_i (p D_y^T)_i = (B D_y) . p. Built once per model.
+        """
+        if self._gradient_weights is None:
+            cells, s = self.cells, self.cells.samples
+            D_x = np.gradient(np.eye(len(cells.x)), cells.x, axis=0)
+            D_y = np.gradient(np.eye(len(cells.y)), cells.y, axis=0)
+            B = [np.bincount(cells.owner, weights=f * cells.area, minlength=cells.node_area.size).reshape(cells.shape)
+                 for f in (s.static, np.ones_like(s.x), s.arm_pitch, s.arm_roll)]
+            self._gradient_weights = (np.stack([(D_x.T @ b).ravel() for b in B]),
+                                      np.stack([(b @ D_y).ravel() for b in B]))
+        return self._gradient_weights
