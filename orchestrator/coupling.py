@@ -215,11 +215,13 @@ class CoupledSystem:
         self._s_out_names = ATTITUDE_NAMES + RAMP_GAPS
         self._s_out = structure.refs(self._s_out_names)
         self._b_in = bearing.refs(ATTITUDE_NAMES)
-        self._b_out = bearing.refs(LOAD_NAMES)
-        self._b_contact = bearing.refs(["bearing.contact_force"])
-        # the contract's (docs/interface.md); the tests' stand-in bearings may leave it out
-        self._b_clearance = (bearing.refs(["bearing.min_clearance"]) if "bearing.min_clearance" in bearing.variables
-                             else None)
+        # a pass reads the load, the contact force and (the contract's, docs/interface.md; the tests' stand-in
+        # bearings may leave it out) the minimum clearance in one fmi2GetReal
+        self._b_read_names = list(LOAD_NAMES) + ["bearing.contact_force"] + (
+            ["bearing.min_clearance"] if "bearing.min_clearance" in bearing.variables else [])
+        self._b_read = bearing.refs(self._b_read_names)
+        #: (contact force N, minimum clearance m) of the bearing after its last step (inf: no such output)
+        self._bearing_after = (0.0, math.inf)
         self._impact = IMPACT_INPUT in structure.variables
         chord = settings.mode == "strong" and np.isfinite(settings.chord_above)
         self._b_stiffness = bearing.refs(STIFFNESS_NAMES) if chord and all(
@@ -281,6 +283,7 @@ class CoupledSystem:
         s.set_reals(self._s_in, x0)
         s.exit_initialization()
         self.history = [x0]
+        self._read_bearing()
         self.contact_force = self.step_peak_force = self._contact_force()
         self.step_lowest_clearance = self._min_clearance()
         preload = max(abs(static_load["static.preload"]), 1e-6)
@@ -305,8 +308,16 @@ class CoupledSystem:
         ys = self._structure_step(t, h, x, impact)
         self.bearing.set_reals(self._b_in, ys[:6])
         self.bearing.do_step(t, h)
-        load = self.bearing.get_reals(self._b_out, LOAD_NAMES)
+        load = self._read_bearing()
         return np.concatenate([load, self.ramp.forces(ys[6], ys[7])]), ys
+
+    def _read_bearing(self) -> np.ndarray:
+        """The bearing's load (F, Mp, Mr) now; keeps its contact force and minimum clearance for
+        :meth:`_contact_force` and :meth:`_min_clearance` (every restore of a state is followed by a pass)."""
+        values = self.bearing.get_reals(self._b_read, self._b_read_names)
+        n = len(LOAD_NAMES)
+        self._bearing_after = (float(values[n]), float(values[n + 1]) if values.size > n + 1 else math.inf)
+        return values[:n]
 
     def _residual(self, x: np.ndarray, hx: np.ndarray) -> float:
         return float(np.max(np.abs(hx - x) / np.maximum(self._x_scale, np.abs(hx))))
@@ -358,11 +369,11 @@ class CoupledSystem:
 
     def _contact_force(self) -> float:
         """The bearing's asperity contact force (N) after its last step."""
-        return float(self.bearing.get_reals(self._b_contact)[0])
+        return self._bearing_after[0]
 
     def _min_clearance(self) -> float:
         """The bearing's minimum clearance (m) after its last step (inf for a bearing without the output)."""
-        return float(self.bearing.get_reals(self._b_clearance)[0]) if self._b_clearance is not None else math.inf
+        return self._bearing_after[1]
 
     def _strong_step(self, t: float, h: float, depth: int = 0, needed: int = 0) -> StepReport:
         """Iterate the step to convergence; if it does not converge, redo it as two half steps.
