@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 from scipy.integrate import quad
 
-from fmus.airbearing.reynolds import Attitude, OperatingConditions, design_from_dict
+from fmus.airbearing.reynolds import Attitude, OperatingConditions, design_from_dict, load_design
 from fmus.airbearing.reynolds.hdi import (GreenwoodWilliamson, HdiModel, HdiParameterError, Intermolecular, SubCells,
                                           gaussian_moment_integral, parabolic_cylinder_form)
 
@@ -175,6 +175,33 @@ def test_air_shear_poiseuille_part_is_minus_half_h_grad_p():
     du = cond.speed * math.cos(cond.skew) * (couette(ramp) - couette(base))
     area = design.length * design.width
     assert f1[0] - f0[0] - du == pytest.approx(-0.5 * h * grad * area, rel=1e-9)
+
+
+def test_air_shear_poiseuille_part_of_a_tilted_slider_is_the_cell_sums_of_h_times_the_pressure_gradient():
+    """A pitched, rolled slider on a non-uniform grid under a curved pressure: the Poiseuille part of the shear
+    equals -(1/2) sum_i (int_cell h dA)_i (grad p)_i with np.gradient's central differences, summed cell by
+    cell (the weights air_shear builds once agree with this sum to rounding)."""
+    design = load_design()
+    x = np.linspace(0, design.length, 37) ** 1.1 / design.length ** 0.1      # non-uniform spacing
+    y = np.linspace(0, design.width, 29)
+    model = HdiModel(design, SubCells(design, x, y))
+    cond = OperatingConditions(uniform_velocity=True)
+    att = Attitude(12e-9, 120e-6, -8e-6)
+    X, Y = np.meshgrid(x, y, indexing="ij")
+    base = np.full(X.shape, cond.ambient_pressure)
+    curved = base * (1.0 + 3.0 * np.sin(np.pi * X / design.length) ** 2 * (1.0 + Y / design.width))
+    cells = model.cells
+    h = cells.samples.spacing(att)
+    lam = lambda p: cond.mean_free_path * cond.ambient_pressure / p
+    couette = lambda p: np.array([(cond.viscosity / (h + 2 * lam(p.ravel()[cells.owner])) * u * cells.area).sum()
+                                  for u in cond.disk_velocity(cells.samples.x, cells.samples.y,
+                                                              design.length, design.width)])
+    h_area = np.bincount(cells.owner, weights=h * cells.area, minlength=cells.node_area.size)
+    gx, gy = np.gradient(curved, x, y)
+    expected = couette(curved) - 0.5 * np.array([(h_area * gx.ravel()).sum(), (h_area * gy.ravel()).sum()])
+    got = model.air_shear(att, curved, cond)
+    assert abs(expected[0] - couette(curved)[0]) > 0.05 * abs(expected[0])      # the gradient part is not small
+    assert got == pytest.approx(expected, rel=1e-12, abs=1e-12 * np.abs(expected).max())
 
 
 @pytest.mark.parametrize("name, kwargs", [
