@@ -329,7 +329,8 @@ class FilmBearing(AirBearing):
             hf = np.maximum(hf, self.min_film)
             hq = np.maximum(self.cells.samples.spacing(attitude), self.min_film)
             H_cell = self.cells.cell_average(hq) / self.h_m
-        return hf / self.h_m, H_cell.reshape(self.shape), self.cells.nodes.spacing(attitude).reshape(self.shape)
+        hf /= self.h_m      # a new array either way (spacing, np.maximum)
+        return hf, H_cell.reshape(self.shape), self.cells.nodes.spacing(attitude).reshape(self.shape)
 
     def film_sensitivities(self, attitude: Attitude):
         """d(H_face, H_cell)/d(h, pitch, roll): lists of 3 arrays (1/m, 1/rad), zero where floored."""
