@@ -18,7 +18,8 @@
    chord iterations and factorizations per step, and the time spent in each FMU's fmi2DoStep (timed around
    orchestrator.fmu.Fmu.do_step): the bearing's per coupled step and per pass, also as a ratio to the solve pair
    of part 1 (measured in the same process: the coupled run's own answer to "a coupled step costs a few
-   triangular solves").
+   triangular solves"); and that time split into the bearing's kernels, its residual evaluations and
+   triangular-solve pairs (counted and timed inside the run, _KernelTimer), and the rest.
 
     python benchmarks/bench_reynolds_dynamic.py [--grid NX NY] [--repeats 3] [--passes 3] [--cases I II III]
                                                 [--t-end 5e-3] [--skip-coupled]
@@ -167,6 +168,67 @@ class _DoStepTimer:
         self._fmu.do_step = self._original
 
 
+class _KernelTimer:
+    """Seconds and calls of the bearing's two kernels inside the coupled run: residual evaluations (without the
+    Jacobian) and triangular-solve pairs, timed around ``AirBearing.residual_jacobian`` and ``OrderedLU.solve`` of
+    the ReynoldsBearing FMU's own modules. pythonfmu runs the slave in this process, so the wrappers are set on
+    the classes the FMU imported (its modules are named after its resources folder) once it is instantiated;
+    the rest of the bearing's fmi2DoStep time is the spacing and film factors, the loads, the predictor, the
+    Jacobian refreshes and the FMU's plumbing."""
+
+    KERNELS = (("reynolds.reynolds", "AirBearing", "residual_jacobian", "residual"),
+               ("reynolds.reynolds", "OrderedLU", "solve", "solve_pair"))
+
+    def __init__(self):
+        from orchestrator.fmu import Fmu
+
+        self.seconds = {name: 0.0 for *_, name in self.KERNELS}
+        self.calls = {name: 0 for *_, name in self.KERNELS}
+        self._fmu, self._init = Fmu, Fmu.__init__
+        self._patched: list[tuple[type, str, object]] = []
+
+    def __enter__(self) -> "_KernelTimer":
+        timer, init = self, self._init
+
+        def instantiated(fmu, *args, **kwargs):
+            init(fmu, *args, **kwargs)
+            timer._patch()
+
+        self._fmu.__init__ = instantiated
+        return self
+
+    def _patch(self) -> None:
+        import sys
+
+        for module_name, class_name, method, name in self.KERNELS:
+            for loaded, module in list(sys.modules.items()):
+                cls = getattr(module, class_name, None) if loaded.endswith("airbearing." + module_name) else None
+                if cls is None or any(c is cls and m == method for c, m, _ in self._patched):
+                    continue
+                original = getattr(cls, method)
+                self._patched.append((cls, method, original))
+                setattr(cls, method, self._timed(original, name, residual_only=(name == "residual")))
+
+    def _timed(self, original, name: str, residual_only: bool):
+        seconds, calls = self.seconds, self.calls
+
+        def timed(*args, **kwargs):
+            if residual_only and kwargs.get("jacobian", True):
+                return original(*args, **kwargs)    # a Jacobian assembly: part of a refresh, not a residual
+            t0 = time.perf_counter()
+            try:
+                return original(*args, **kwargs)
+            finally:
+                seconds[name] += time.perf_counter() - t0
+                calls[name] += 1
+        return timed
+
+    def __exit__(self, *exc) -> None:
+        self._fmu.__init__ = self._init
+        for cls, method, original in reversed(self._patched):
+            setattr(cls, method, original)
+
+
 def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path, solve_pair_s: float) -> dict:
     from orchestrator.build import build_fmu, default_fmu
     from orchestrator.cases import CASES
@@ -180,7 +242,7 @@ def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path
             case = CASES[name]
             settings = RunSettings(t_end=t_end, progress=False)
             t0 = time.perf_counter()
-            with _DoStepTimer() as timer:
+            with _DoStepTimer() as timer, _KernelTimer() as kernels:
                 try:
                     summary = run_case(case, structure, bearing, settings, out,
                                        bearing_parameters={"grid.nx": grid[0], "grid.ny": grid[1]})
@@ -203,6 +265,7 @@ def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path
                 "bearing_per_pass_over_solve_pair": timer.seconds.get("bearing", 0.0)
                 / max(summary["coupling"].get("passes", 0), 1) / solve_pair_s,
                 "bearing_chord_iterations_per_accepted_pass": float(chord.mean()) if chord.size else None,
+                **_kernel_share(kernels, timer.seconds.get("bearing", 0.0), steps, solve_pair_s),
                 "bearing_factorizations_total": float(series["bearing.factorizations"][-1])
                 if "bearing.factorizations" in series else None,
                 "min_clearance_m": summary["min_clearance_m"], "max_clearance_m": summary["max_clearance_m"],
@@ -212,6 +275,20 @@ def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path
             }
             print(f"case {name}: {json.dumps(results[name])}")
     return results
+
+
+def _kernel_share(kernels: _KernelTimer, bearing_s: float, steps: int, solve_pair_s: float) -> dict:
+    """The bearing's fmi2DoStep time per coupled step split into its kernels and the rest, in solve pairs of
+    part 1 (``solve_pair_s``), with the kernels' own in-run unit times."""
+    out = {}
+    for name in ("residual", "solve_pair"):
+        n = max(kernels.calls[name], 1)
+        out[f"in_run_{name}s_per_coupled_step"] = kernels.calls[name] / steps
+        out[f"in_run_{name}_s"] = kernels.seconds[name] / n
+        out[f"in_run_{name}s_per_coupled_step_over_solve_pair"] = kernels.seconds[name] / steps / solve_pair_s
+    rest = bearing_s - kernels.seconds["residual"] - kernels.seconds["solve_pair"]
+    out["in_run_rest_per_coupled_step_over_solve_pair"] = rest / steps / solve_pair_s
+    return out
 
 
 def _series(path: Path) -> dict:
