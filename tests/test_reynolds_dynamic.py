@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import copy
 import math
-from dataclasses import replace
+from dataclasses import fields, replace
 import pickle
 
 import numpy as np
@@ -15,8 +15,8 @@ import pytest
 from scipy.optimize import brentq
 
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
-from fmus.airbearing.reynolds.dynamic import (FilmBearing, TransientBearing, TransientSettings, continuous_flow_factor,
-                                              static_equilibrium)
+from fmus.airbearing.reynolds.dynamic import (_SUBSTEP_INPUTS, FilmBearing, TransientBearing, TransientSettings,
+                                              TransientState, continuous_flow_factor, static_equilibrium)
 from fmus.airbearing.reynolds.flow_factor import get_flow_factor
 from fmus.airbearing.reynolds.hdi import HdiModel
 from fmus.airbearing.reynolds.spacing import corner_arms
@@ -564,6 +564,29 @@ def test_later_coupling_passes_start_from_the_nearest_earlier_pass_and_repeats_s
     near = tb.advance(state, Attitude.from_array(inputs[2].as_array() * (1 + 1e-15)), 1e-6)
     assert not np.array_equal(near.P, warm[2].P)    # not a repeat: a warm-started pass of its own
     assert np.array_equal(tb_cold.advance(state, inputs[2], 1e-6).P, cold[2].P)
+
+
+def test_a_sub_step_reads_only_what_an_exact_repeat_compares(flying):
+    """EarlierPass.repeated_by returns a kept result when the start state's _SUBSTEP_INPUTS, its time, dt_last,
+    dt_before and Jacobian point, the end attitude and the length are the same. Every other field of the state
+    must then leave a sub-step unchanged, or a rollback's repeat would return a wrong result: changing them
+    (motion, step_last, min_clearance, counters) gives the same sub-step bit for bit (warm start off, so no
+    kept pass is returned), and a new field of TransientState fails this test until it is sorted into one
+    list or the other."""
+    tb0, eq = flying
+    compared = set(_SUBSTEP_INPUTS) | {"time", "dt_last", "dt_before", "jacobian"}
+    unread = {"motion", "step_last", "min_clearance", "counters"}
+    assert compared | unread == {f.name for f in fields(TransientState)} and not compared & unread
+    tb = TransientBearing(tb0.bearing, tb0.hdi, TransientSettings(warm_start=False))
+    state, inputs, _ = _converging_passes(tb, eq, (0.0,))
+    other = replace(state, motion=3.0 * state.motion + 1.0, step_last=0.5 * state.step_last,
+                    min_clearance=-1e-9, counters={**state.counters, "steps": 0, "substeps": 7})
+    a_end = inputs[0].as_array()
+    one, two = (tb._substep(s, a_end, 1e-6) for s in (state, other))
+    for name in _SUBSTEP_INPUTS + ("dt_last", "dt_before", "min_clearance"):
+        assert np.array_equal(getattr(one, name), getattr(two, name)), name
+    # the same Jacobian point (a point built at an iterate is keyed uniquely, so compare where it lies)
+    assert all(np.array_equal(getattr(one.jacobian, f), getattr(two.jacobian, f)) for f in ("P", "attitude", "alpha"))
 
 
 def test_iterate_refresh_point_and_step_ratio_settings(flying):

@@ -382,7 +382,8 @@ class HdiModel:
                          float((couette * uy_area).sum()) - 0.5 * poiseuille[1]])
 
     def _poiseuille_weights(self) -> tuple[np.ndarray, np.ndarray]:
-        """(W_x, W_y), each (4, nx ny): sum_i (int_cell h dA)_i (grad p)_i = sum_k a_k (W_k . p), a = (1, h, pitch, roll).
+        """(W_x, W_y), each (4, nx ny): sum_i (int_cell h dA)_i (grad p)_i = sum_k a_k (W_k . p),
+        a = (1, h, pitch, roll).
 
         With the spacing unfloored, int_cell h dA = sum_k a_k B_k, B_k the cell sums of s_k dA over the sub-cells,
         s = (static spacing, 1, L - x, y - W/2); np.gradient is linear, grad_x p = D_x p along x and
