@@ -272,9 +272,13 @@ class SubCells:
         self.shape = (len(x), len(y))
         self.x, self.y = x, y
 
+    def cell_sum(self, values: np.ndarray) -> np.ndarray:
+        """Integral over each node's cell of a sub-cell field, sum of values dA (flat, per node)."""
+        return np.bincount(self.owner, weights=values * self.area, minlength=self.node_area.size)
+
     def cell_average(self, values: np.ndarray) -> np.ndarray:
         """Area average over each node's cell of a sub-cell field (flat, per node)."""
-        return np.bincount(self.owner, weights=values * self.area, minlength=self.node_area.size) / self.node_area
+        return self.cell_sum(values) / self.node_area
 
 
 class HdiModel:
@@ -372,7 +376,7 @@ class HdiModel:
         couette = conditions.viscosity / (h + two_lam[cells.owner])
         if floored:
             gx, gy = np.gradient(p.reshape(cells.shape), cells.x, cells.y)
-            h_area = np.bincount(cells.owner, weights=h * cells.area, minlength=cells.node_area.size)   # int h dA
+            h_area = cells.cell_sum(h)   # int h dA per cell
             poiseuille = (float((h_area * gx.ravel()).sum()), float((h_area * gy.ravel()).sum()))
         else:
             a, flat = attitude.as_array(), p.ravel()
@@ -394,8 +398,7 @@ class HdiModel:
             cells, s = self.cells, self.cells.samples
             D_x = np.gradient(np.eye(len(cells.x)), cells.x, axis=0)
             D_y = np.gradient(np.eye(len(cells.y)), cells.y, axis=0)
-            B = [np.bincount(cells.owner, weights=f * cells.area, minlength=cells.node_area.size).reshape(cells.shape)
-                 for f in (s.static, np.ones_like(s.x), s.arm_pitch, s.arm_roll)]
+            B = [cells.cell_sum(f).reshape(cells.shape) for f in (s.static, *s.sensitivities())]
             self._gradient_weights = (np.stack([(D_x.T @ b).ravel() for b in B]),
                                       np.stack([(b @ D_y).ravel() for b in B]))
         return self._gradient_weights
