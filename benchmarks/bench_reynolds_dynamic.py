@@ -207,10 +207,11 @@ class _KernelTimer:
                     continue
                 original = getattr(cls, method)
                 self._patched.append((cls, method, original))
-                setattr(cls, method, self._timed(original, name, residual_only=(name == "residual")))
+                setattr(cls, method, self._timed(original, name))
 
-    def _timed(self, original, name: str, residual_only: bool):
+    def _timed(self, original, name: str):
         seconds, calls = self.seconds, self.calls
+        residual_only = name == "residual"
 
         def timed(*args, **kwargs):
             if residual_only and kwargs.get("jacobian", True):
