@@ -37,9 +37,12 @@ def main() -> None:
         parser.error("--accelerations loose: loose coupling is stable only with --bearing linear (at dt / 10)")
     bearing = Path(args.bearing) if args.bearing.endswith(".fmu") else default_fmu(args.bearing)
     structure = default_fmu("structure")
-    variants = {("loose" if a == "loose" else f"strong/{a}"):
-                CouplingSettings(mode="loose") if a == "loose" else CouplingSettings(acceleration=a)
-                for a in args.accelerations}
+    variants = {}
+    for a in args.accelerations:
+        if a == "loose":
+            variants["loose"] = CouplingSettings(mode="loose")
+        else:
+            variants[f"strong/{a}"] = CouplingSettings(acceleration=a)
     results = {}
     with tempfile.TemporaryDirectory() as tmp:
         for case in CASES.values():
