@@ -175,9 +175,11 @@ FK_BLEND = 0.05
 _BLEND_LO, _BLEND_HI = math.exp(-FK_BLEND / 2), math.exp(FK_BLEND / 2)
 
 
-def _fk_piece(coef, D):
+def _fk_piece(coef, D, derivative=True):
+    """(q, dq/dD or None) of one piece of the fit, q = a D + b + c/D + e/D^2."""
     a, b, c, e = coef
-    return a * D + b + c / D + e / D**2, a - c / D**2 - 2.0 * e / D**3
+    q = a * D + b + c / D + e / D**2
+    return q, (a - c / D**2 - 2.0 * e / D**3 if derivative else None)
 
 
 def _continuous_fk_rate(D, derivative=True):
@@ -203,8 +205,8 @@ def _fk_blend(bound, upper, lower, d, derivative=True):
     """(q, dq/dD or None) of the smoothstep blend of the pieces ``lower`` and ``upper`` at ``bound`` (_continuous_fk_rate)."""
     sm = np.log(d / bound) / FK_BLEND + 0.5
     w = sm * sm * (3.0 - 2.0 * sm)
-    qu, dqu = _fk_piece(upper, d)
-    ql, dql = _fk_piece(lower, d)
+    qu, dqu = _fk_piece(upper, d, derivative)
+    ql, dql = _fk_piece(lower, d, derivative)
     if not derivative:
         return (1.0 - w) * ql + w * qu, None
     dw = 6.0 * sm * (1.0 - sm) / (FK_BLEND * d)
