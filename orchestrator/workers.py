@@ -39,7 +39,7 @@ from .interrupt import StopRequest
 from .run import RunSettings, run_case
 
 #: s, about what 5 ms of each of the paper's cases take at the default settings and models on two cores
-#: (the session-20 runs, docs/study.md); only to start the longest runs first. Other case names: 60 s
+#: (the session-20 runs, docs/history/study_speed.md); only to start the longest runs first. Other case names: 60 s
 TYPICAL_WALL_S = {"I": 42.0, "II": 66.0, "III": 271.0}
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _MASKS = hasattr(signal, "pthread_sigmask")

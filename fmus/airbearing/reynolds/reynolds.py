@@ -68,7 +68,7 @@ class OrderedLU:
 
 
 #: SuperLU's supernode panel width (its default is 10): 4 factorizes the Jacobian of the FMU's 101 x 81 grid
-#: in about 18 % less time (161 x 133: 11 %, 201 x 161: 3 %), the same fill (docs/study.md, session 15)
+#: in about 18 % less time (161 x 133: 11 %, 201 x 161: 3 %), the same fill (docs/history/study_speed.md, session 15)
 PANEL_SIZE = 4
 
 
