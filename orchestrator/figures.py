@@ -1,4 +1,5 @@
-"""Figures of a shock study, like the reference paper's Figs. 6, 7, 8, 10, 11, 12 and 13.
+"""Figures of a shock study, like the reference paper's Figs. 6, 7, 8, 10, 11, 12 and 13, and where the
+coupling's work went (its passes per step).
 
 Each function takes ``{case name: time series}`` (columns of timeseries.csv by variable name,
 SI units) and writes one PNG; axes are in the units engineers read them in (ms, um, nm, mN).
@@ -8,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 import matplotlib
+import matplotlib.ticker
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
@@ -114,6 +116,25 @@ def contact_force(runs: dict[str, Series], path: Path) -> Path:
     return _save(fig, path)
 
 
+def coupling_passes(runs: dict[str, Series], path: Path) -> Path:
+    """Where a run's work goes: the accepted coupling passes of each step (``coupling.iterations``, those of
+    its sub-steps summed) and, dashed on the right axis, the share of all of them made by each time."""
+    fig, axes = _figure(len(runs), 1, height=2.4)
+    for ax, (name, s) in zip(axes, runs.items()):
+        passes = s["coupling.iterations"]
+        ax.semilogy(_ms(s), np.maximum(passes, 1.0), color=COLORS.get(name), lw=0.8)
+        ax.yaxis.set_major_locator(matplotlib.ticker.LogLocator(subs=(1.0, 2.0, 5.0)))
+        ax.yaxis.set_major_formatter(matplotlib.ticker.FormatStrFormatter("%g"))
+        ax.yaxis.set_minor_formatter(matplotlib.ticker.NullFormatter())
+        ax.set(xlabel="time (ms)", ylabel="passes per step",
+               title=f"Coupling passes, case {name}: {passes.sum():.0f} accepted, {passes.mean():.2f} per step")
+        right = ax.twinx()
+        right.plot(_ms(s), 100.0 * np.cumsum(passes) / max(passes.sum(), 1.0), color="0.3", ls="--", lw=1)
+        right.set(ylabel="share made (%)", ylim=(0.0, 100.0))
+        ax.grid(alpha=0.3)
+    return _save(fig, path)
+
+
 def all_figures(runs: dict[str, Series], folder: Path, clearance: float = 180e-6) -> dict[str, Path]:
     """Every figure of the study into ``folder``; returns {figure id: path}."""
     folder.mkdir(parents=True, exist_ok=True)
@@ -127,4 +148,6 @@ def all_figures(runs: dict[str, Series], folder: Path, clearance: float = 180e-6
         "fig12_air_bearing_force": bearing_force(runs, folder / "fig12_air_bearing_force.png"),
         "fig13_contact_force": contact_force(runs, folder / "fig13_contact_force.png"),
     }
+    if all("coupling.iterations" in s for s in runs.values()):
+        out["coupling_passes"] = coupling_passes(runs, folder / "coupling_passes.png")
     return out

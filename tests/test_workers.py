@@ -43,7 +43,8 @@ def test_side_by_side_cases_give_the_time_series_of_one_after_the_other(built_fm
             s.pop("files")
         assert a == b and a["status"] == "completed"
         assert out.count(f"case {case} (") == 2   # each case reported once per run
-    assert (tmp_path / "par" / "report.md").exists()
+    report = (tmp_path / "par" / "report.md").read_text()
+    assert "](figures/coupling_passes.png)" in report and (tmp_path / "par" / "figures" / "coupling_passes.png").stat().st_size
 
 
 def test_default_workers_one_per_core_at_most_one_per_case():
