@@ -4,11 +4,12 @@ single precision, against the shipped one (SuperLU, minimum degree on J^T + J, d
     python benchmarks/bench_sparse_lu.py [--grid 101 81] [--repeats 30] [--out FILE]
 
 The Jacobian is that of one 1-us BDF2 sub-step at the static attitude of the default femto design (the
-FMU's default grid unless ``--grid``). For each variant: the fill of L + U, the median time of one
+FMU's default grid unless ``--grid``; the static equilibrium with the HDI forces, as in
+bench_reynolds_dynamic.py). For each variant: the fill of L + U, the median time of one
 factorization (5 repeats) and of one triangular-solve pair (``--repeats``), and the relative residual of
 a solve, |J x - b| / |b|, which shows what single precision costs in accuracy. Orders: minimum degree on
-J^T + J (shipped, reynolds._FillOrder), COLAMD, minimum degree on J^T J, and a geometric nested
-dissection of the interior grid (separators by bisection of the longer side, leaf blocks of about
+J^T + J (the shipped order, taken from reynolds._FillOrder), COLAMD, minimum degree on J^T J, and a
+geometric nested dissection of the interior grid (separators by bisection of the longer side, leaf blocks of about
 ``leaf`` nodes). Every variant is factorized as the shipped one is: J permuted symmetrically into the
 order, SuperLU's NATURAL order with diagonal pivoting and panels of reynolds.PANEL_SIZE. Run with
 OPENBLAS_NUM_THREADS=1 (SuperLU's dense kernels call BLAS). Writes results/sparse_lu.json by default.
@@ -26,18 +27,20 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
-from fmus.airbearing.reynolds.dynamic import FilmBearing
-from fmus.airbearing.reynolds.reynolds import PANEL_SIZE, TimeTerm
-
-#: the static attitude of the default design at the FMU's default grid (docs/airbearing_dynamic.md)
-STATIC_ATTITUDE = Attitude(10.99e-9, 104.0e-6, -4.46e-6)
+from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, static_equilibrium
+from fmus.airbearing.reynolds.hdi import HdiModel
+from fmus.airbearing.reynolds.reynolds import PANEL_SIZE, TimeTerm, _FillOrder
+from fmus.airbearing.reynolds.static import static_targets
 
 
 def jacobian(grid: tuple[int, int]):
     """(bearing, J, R) of one 1-us BDF2 sub-step at the static attitude, the steady pressure as the iterate."""
-    bearing = FilmBearing(load_design(), OperatingConditions(), grid=grid)
-    P = bearing.solve(STATIC_ATTITUDE).P.ravel()
-    Hf, Hc, _ = bearing.spacing_fields(STATIC_ATTITUDE)
+    design = load_design()
+    bearing = FilmBearing(design, OperatingConditions(), grid=grid)
+    eq = static_equilibrium(TransientBearing(bearing, HdiModel(design, bearing.cells)),
+                            static_targets(design, 24.5e-3), initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+    P = eq.P.ravel()
+    Hf, Hc, _ = bearing.spacing_fields(eq.attitude)
     term = TimeTerm(bearing.sigma, 1.5 / (bearing.conditions.omega * 1e-6), (P * Hc.ravel()).reshape(bearing.shape))
     R, J = bearing.residual_jacobian(P, Hf, Hc, term)
     return bearing, J, R
@@ -78,8 +81,9 @@ def superlu_order(J, spec: str) -> np.ndarray:
 
 
 def measure(J, R, perm: np.ndarray, dtype, repeats: int) -> dict:
-    Jp = J[perm][:, perm].tocsc().astype(dtype)
-    b = np.ascontiguousarray(R[perm]).astype(dtype)
+    J_ordered, R_ordered = J[perm][:, perm].tocsc(), R[perm]
+    Jp = J_ordered.astype(dtype)
+    b = np.ascontiguousarray(R_ordered).astype(dtype)
 
     def factorize():
         return spla.splu(Jp, permc_spec="NATURAL", options={"SymmetricMode": True}, panel_size=PANEL_SIZE)
@@ -93,8 +97,7 @@ def measure(J, R, perm: np.ndarray, dtype, repeats: int) -> dict:
         t0 = time.perf_counter()
         x = lu.solve(b)
         solve_times.append(time.perf_counter() - t0)
-    exact = R[perm]
-    residual = float(np.linalg.norm(J[perm][:, perm] @ x.astype(float) - exact) / np.linalg.norm(exact))
+    residual = float(np.linalg.norm(J_ordered @ x.astype(float) - R_ordered) / np.linalg.norm(R_ordered))
     return {"fill": int(lu.L.nnz + lu.U.nnz), "factorization_s": statistics.median(factor_times),
             "solve_pair_s": statistics.median(solve_times), "relative_residual": residual}
 
@@ -106,7 +109,7 @@ def main() -> None:
     ap.add_argument("--out", type=Path, default=Path(__file__).parent / "results" / "sparse_lu.json")
     args = ap.parse_args()
     bearing, J, R = jacobian(tuple(args.grid))
-    mmd = superlu_order(J, "MMD_AT_PLUS_A")
+    mmd = _FillOrder(J).order
     variants = [("minimum degree on J^T + J (shipped)", mmd, np.float64),
                 ("minimum degree on J^T + J, single precision", mmd, np.float32),
                 ("COLAMD", superlu_order(J, "COLAMD"), np.float64),
