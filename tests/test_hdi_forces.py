@@ -192,15 +192,14 @@ def test_air_shear_poiseuille_part_of_a_tilted_slider_is_the_cell_sums_of_h_time
     curved = base * (1.0 + 3.0 * np.sin(np.pi * X / design.length) ** 2 * (1.0 + Y / design.width))
     cells = model.cells
     h = cells.samples.spacing(att)
-    lam = lambda p: cond.mean_free_path * cond.ambient_pressure / p
-    couette = lambda p: np.array([(cond.viscosity / (h + 2 * lam(p.ravel()[cells.owner])) * u * cells.area).sum()
-                                  for u in cond.disk_velocity(cells.samples.x, cells.samples.y,
-                                                              design.length, design.width)])
+    lam = cond.mean_free_path * cond.ambient_pressure / curved.ravel()[cells.owner]
+    couette = np.array([(cond.viscosity / (h + 2 * lam) * u * cells.area).sum()
+                        for u in cond.disk_velocity(cells.samples.x, cells.samples.y, design.length, design.width)])
     h_area = np.bincount(cells.owner, weights=h * cells.area, minlength=cells.node_area.size)
     gx, gy = np.gradient(curved, x, y)
-    expected = couette(curved) - 0.5 * np.array([(h_area * gx.ravel()).sum(), (h_area * gy.ravel()).sum()])
+    expected = couette - 0.5 * np.array([(h_area * gx.ravel()).sum(), (h_area * gy.ravel()).sum()])
     got = model.air_shear(att, curved, cond)
-    assert abs(expected[0] - couette(curved)[0]) > 0.05 * abs(expected[0])      # the gradient part is not small
+    assert abs(expected[0] - couette[0]) > 0.05 * abs(expected[0])      # the gradient part is not small
     assert got == pytest.approx(expected, rel=1e-12, abs=1e-12 * np.abs(expected).max())
 
 
