@@ -22,7 +22,7 @@
    triangular-solve pairs (counted and timed inside the run, _KernelTimer), and the rest.
 
     python benchmarks/bench_reynolds_dynamic.py [--grid NX NY] [--repeats 3] [--passes 3] [--cases I II III]
-                                                [--t-end 5e-3] [--skip-coupled]
+                                                [--t-end 5e-3] [--scheme exponential|power-law] [--skip-coupled]
 
 Writes benchmarks/bench_reynolds_dynamic.json (or --out).
 """
@@ -88,9 +88,10 @@ def _coupled_steps(tb, state, schedule, passes: int) -> list[float]:
     return walls
 
 
-def step_cost(grid: tuple[int, int], repeats: int = 3, passes: int = 3, steps: int = 150, dt: float = 1e-6) -> dict:
+def step_cost(grid: tuple[int, int], repeats: int = 3, passes: int = 3, steps: int = 150, dt: float = 1e-6,
+              scheme: str = "exponential") -> dict:
     design = load_design()
-    bearing = FilmBearing(design, OperatingConditions(), grid=grid)
+    bearing = FilmBearing(design, OperatingConditions(), grid=grid, scheme=scheme)
     hdi = HdiModel(design, bearing.cells)
     t0 = time.perf_counter()
     eq = static_equilibrium(TransientBearing(bearing, hdi), static_targets(design, 24.5e-3),
@@ -137,7 +138,7 @@ def step_cost(grid: tuple[int, int], repeats: int = 3, passes: int = 3, steps: i
     for key in ("residuals", "jacobians", "solve_pairs", "factorizations"):
         out[f"coupled_{key}_per_step_mean"] = sum(r[key] for r in records) / len(records)
         out[f"coupled_{key}_per_step_median"] = statistics.median(r[key] for r in records)
-    out.update(grid=list(grid), unknowns=bearing.n_unknowns, static_solve_s=static_time, steps=steps, dt_s=dt,
+    out.update(grid=list(grid), scheme=scheme, unknowns=bearing.n_unknowns, static_solve_s=static_time, steps=steps, dt_s=dt,
                passes=passes, repeats=repeats)
     return out
 
@@ -230,7 +231,8 @@ class _KernelTimer:
             setattr(cls, method, original)
 
 
-def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path, solve_pair_s: float) -> dict:
+def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path, solve_pair_s: float,
+                scheme: str = "exponential") -> dict:
     from orchestrator.build import build_fmu, default_fmu
     from orchestrator.cases import CASES
     from orchestrator.run import RunSettings, run_case
@@ -246,7 +248,8 @@ def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path
             with _DoStepTimer() as timer, _KernelTimer() as kernels:
                 try:
                     summary = run_case(case, structure, bearing, settings, out,
-                                       bearing_parameters={"grid.nx": grid[0], "grid.ny": grid[1]})
+                                       bearing_parameters={"grid.nx": grid[0], "grid.ny": grid[1],
+                                                           "grid.scheme": scheme})
                 except Exception as exc:  # report and go on with the next case
                     summary = json.loads((out / name / "summary.json").read_text())
                     summary["exception"] = str(exc)
@@ -308,17 +311,19 @@ def main() -> None:
     parser.add_argument("--passes", type=int, default=3, help="coupling passes per communication step")
     parser.add_argument("--cases", nargs="*", default=["I"], help="paper cases for the coupled run (I II III)")
     parser.add_argument("--t-end", type=float, default=5e-3)
+    parser.add_argument("--scheme", default="exponential", help="the bearing's grid.scheme (exponential, power-law)")
     parser.add_argument("--skip-coupled", action="store_true")
     parser.add_argument("--out", type=Path, default=Path(__file__).with_suffix(".json"))
     args = parser.parse_args()
     grid = tuple(args.grid) if args.grid else default_grid()
-    result = {"step_cost": step_cost(grid, args.repeats, args.passes)}
+    result = {"step_cost": step_cost(grid, args.repeats, args.passes, scheme=args.scheme)}
     print(json.dumps(result["step_cost"], indent=1))
     if not args.skip_coupled:
         runs = Path(tempfile.mkdtemp(prefix="bench_reynolds_runs_"))
         result["coupled"] = coupled_run(args.cases, grid, args.t_end, runs,
-                                        result["step_cost"]["triangular_solve_pair_s"])
-        result["coupled_settings"] = {"t_end_s": args.t_end, "grid": list(grid), "results_folder": str(runs)}
+                                        result["step_cost"]["triangular_solve_pair_s"], args.scheme)
+        result["coupled_settings"] = {"t_end_s": args.t_end, "grid": list(grid), "scheme": args.scheme,
+                                      "results_folder": str(runs)}
     args.out.write_text(json.dumps(result, indent=1))
     print(f"wrote {args.out}")
 

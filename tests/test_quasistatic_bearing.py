@@ -149,6 +149,7 @@ def test_bad_table_input_is_named(model, tmp_path):
         TableAxes(pitch_min=1e-4, pitch_max=0.0)
     other = BearingSetup(grid=(41, 33), min_film=0.2e-9)
     assert table_key(other, AXES) != qs.table.key
+    assert table_key(BearingSetup(grid=(41, 33), scheme="power-law"), AXES) != qs.table.key
     with pytest.raises(TableError, match="other bearing parameters"):
         QuasiStaticBearing(qs.table, other)
     with pytest.raises(TableError, match="F > 0"):

@@ -80,6 +80,27 @@ def test_initialization_solves_the_static_attitude_and_starts_in_equilibrium(rey
     assert again == static
 
 
+def test_convection_scheme_parameter_reaches_the_solver_and_the_cache_key(reynolds_fmu, private_cache):
+    """grid.scheme = power-law: the static attitude is the in-process static_equilibrium of the power-law bearing
+    (same code, same grid), not the exponential one's read from the same cache; both within 0.5 % of each other."""
+    design = load_design()
+    targets = static_targets(design, 24.5e-3)
+    expected = {}
+    for scheme in ("exponential", "power-law"):
+        bearing = FilmBearing(design, OperatingConditions(), grid=(61, 49), scheme=scheme)
+        expected[scheme] = static_equilibrium(TransientBearing(bearing, HdiModel(design, bearing.cells)), targets,
+                                              initial=Attitude(11.2e-9, 105e-6, -3.5e-6)).attitude.as_array()
+    for scheme in ("exponential", "power-law"):   # the first fills the cache; the second must not read its entry
+        with Fmu(reynolds_fmu, scheme) as fmu:
+            static = np.array(list(_start(fmu, {**SMALL, "grid.scheme": scheme}).values()))
+            fmu.do_step(0.0, 1e-6)
+            assert fmu.get_reals(fmu.refs(LOAD_NAMES)) == pytest.approx(targets, rel=1e-8, abs=1e-14)
+        assert static == pytest.approx(expected[scheme], rel=1e-9, abs=1e-14)
+    assert len(list(private_cache.glob("bearing_static/*.npz"))) == 2
+    assert not np.array_equal(expected["exponential"], expected["power-law"])
+    assert expected["power-law"][0] == pytest.approx(expected["exponential"][0], rel=5e-3)
+
+
 def test_rollback_repeats_steps_bit_identically(reynolds_fmu):
     """Save the state after a disturbed run, take three steps with changing input twice: every output identical."""
     with Fmu(reynolds_fmu, "b") as fmu:
@@ -205,6 +226,7 @@ def test_nan_input_is_an_fmi_error_naming_the_variable(reynolds_fmu):
     ({"contact.sigma": -1e-9}, r"contact\.sigma"),
     ({"contact.modulus": 0.0}, r"contact\.modulus"),
     ({"bearing.slip": "quantum"}, r"bearing\.slip"),
+    ({"grid.scheme": "upwind"}, r"grid\.scheme"),
     ({"operating.rpm": -5.0}, r"operating\.rpm"),
     ({"grid.nx": 5}, r"grid\.nx"),
     ({"static.preload": 0.0}, r"static\.preload"),

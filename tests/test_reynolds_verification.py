@@ -284,6 +284,29 @@ def test_grid_convergence_default_design_fine(capsys):
     assert abs(fh[0] - fh[2]) / fh[2] < 0.01
 
 
+def test_convection_schemes_converge_to_one_static_attitude(capsys):
+    """The power-law scheme (Patankar's fit of the exponential one, A(x) = max(0, (1 - x/10)^5)) is another
+    discretization of the same equation: on three grids in ratio 2 the two schemes' static flying heights and
+    pitches approach each other (the difference shrinks on every refinement), and at each of the two coarser
+    grids the difference in flying height, pitch and roll is under a fifth of what refining the exponential
+    scheme's grid changes (so the choice of scheme is inside the discretization error)."""
+    def attitude(grid, scheme):
+        st = solve_static_attitude(load_design(), OperatingConditions(), GRAM_LOAD, grid=grid, scheme=scheme,
+                                   stiffness=False, tol=1e-8)
+        return st.attitude.as_array()
+
+    grids = [(51, 41), (101, 81), (201, 161)]
+    exponential = np.array([attitude(g, "exponential") for g in grids])
+    power_law = np.array([attitude(g, "power-law") for g in grids])
+    scheme_gap = np.abs(power_law - exponential)
+    grid_change = np.abs(np.diff(exponential, axis=0))
+    with capsys.disabled():
+        print(f"\n[convection schemes] flying height gap {[f'{d * 1e9:.4f}' for d in scheme_gap[:, 0]]} nm against "
+              f"grid changes {[f'{d * 1e9:.3f}' for d in grid_change[:, 0]]} nm on {grids}")
+    assert np.all(np.diff(scheme_gap[:, :2], axis=0) < 0)
+    assert np.all(scheme_gap[:2] < 0.2 * grid_change)
+
+
 def test_slip_ordering():
     """Rarefaction raises the Poiseuille flow (Q > 1), which lowers the load capacity at a given
     spacing (Burgdorfer 1959), so at the same load the slider flies lower with slip. At this

@@ -10,6 +10,7 @@ import json
 
 from ..fmi.variables import Var
 from .reynolds import DEFAULT_FLOW_FACTOR, OperatingConditions, OperatingError, load_design
+from .reynolds.reynolds import SCHEMES
 from .reynolds.design import DesignError, SliderDesign
 from .reynolds.dynamic import MIN_FILM
 from .reynolds.flow_factor import FlowFactor, FlowFactorError, get_flow_factor
@@ -32,6 +33,9 @@ def film_parameter_vars(grid: tuple[int, int], grid_what: str = "Grid") -> tuple
             _OP.mean_free_path),
         Var("grid.nx", "parameter", None, f"{grid_what} nodes along the slider length", grid[0], "Integer"),
         Var("grid.ny", "parameter", None, f"{grid_what} nodes across the slider width", grid[1], "Integer"),
+        Var("grid.scheme", "parameter", None,
+            "Convection scheme of the finite volumes: exponential (exact for 1-D constant coefficients) or power-law "
+            "(Patankar's fit of it, a quarter less time per residual)", SCHEMES[0], "String"),
         Var("bearing.slip", "parameter", None, "Flow factor: continuum, first-order, second-order or fukui-kaneko",
             DEFAULT_FLOW_FACTOR, "String"),
         Var("contact.sigma", "parameter", "m", "Asperity height standard deviation (Greenwood-Williamson)",
@@ -80,6 +84,14 @@ def film_slip(values: dict) -> FlowFactor:
         return get_flow_factor(values["bearing.slip"])
     except FlowFactorError as exc:
         raise ValueError(f"bearing.slip = {values['bearing.slip']!r}: {exc}") from None
+
+
+def film_scheme(values: dict) -> str:
+    """The convection scheme ``grid.scheme`` names (reynolds.SCHEMES)."""
+    scheme = values["grid.scheme"]
+    if scheme not in SCHEMES:
+        raise ValueError(f"grid.scheme = {scheme!r}: unknown convection scheme; choose one of {', '.join(SCHEMES)}")
+    return scheme
 
 
 def film_hdi(values: dict) -> tuple[GreenwoodWilliamson, Intermolecular]:

@@ -78,7 +78,7 @@ from scipy.interpolate import NdBSpline, make_interp_spline
 from .reynolds import DEFAULT_DESIGN, DEFAULT_FLOW_FACTOR, Attitude, OperatingConditions, load_design
 from .reynolds.design import SliderDesign
 from .reynolds.dynamic import MIN_FILM, FilmBearing
-from .reynolds.reynolds import ConvergenceError
+from .reynolds.reynolds import SCHEMES, ConvergenceError
 from .reynolds.hdi import GreenwoodWilliamson, HdiLoads, HdiModel, Intermolecular
 
 #: Reynolds grid of the table: the ReynoldsBearing FMU's default (reynolds_slave.FMU_GRID), so the
@@ -195,17 +195,19 @@ class BearingSetup:
     contact: GreenwoodWilliamson = GreenwoodWilliamson()
     intermolecular: Intermolecular = Intermolecular()
     min_film: float = MIN_FILM
+    scheme: str = SCHEMES[0]
 
     def record(self) -> dict:
         """JSON-able description of every input (the cache key's content)."""
         design = {k: v for k, v in dataclasses.asdict(self.design).items() if k != "source"}   # not the file's path
         return {"design": design, "conditions": dataclasses.asdict(self.conditions),
                 "grid": list(self.grid), "slip": self.slip, "contact": dataclasses.asdict(self.contact),
-                "intermolecular": dataclasses.asdict(self.intermolecular), "min_film": self.min_film}
+                "intermolecular": dataclasses.asdict(self.intermolecular), "min_film": self.min_film,
+                "scheme": self.scheme}
 
     def film_bearing(self) -> FilmBearing:
         return FilmBearing(self.design, self.conditions, grid=tuple(self.grid), slip=self.slip,
-                           min_film=self.min_film)
+                           min_film=self.min_film, scheme=self.scheme)
 
 
 def table_key(setup: BearingSetup, axes: TableAxes) -> str:

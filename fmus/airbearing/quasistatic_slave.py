@@ -36,7 +36,7 @@ from pythonfmu.enums import Fmi2Status
 from ..contract import ATTITUDE_NAMES, BEARING, LOAD_NAMES, STATIC_ATTITUDE_NAMES, STATIC_LOAD_NAMES
 from ..fmi.slave import ContractSlave
 from ..fmi.variables import Var
-from .film_parameters import film_conditions, film_design, film_hdi, film_parameter_vars, film_slip
+from .film_parameters import film_conditions, film_design, film_hdi, film_parameter_vars, film_scheme, film_slip
 from .linear_slave import _ratio_unit
 from .quasistatic import TABLE_GRID, BearingSetup, LoadTable, QuasiStaticBearing, TableAxes, TableError, \
     cached_table, table_key
@@ -194,7 +194,7 @@ class QuasiStaticBearingSlave(ContractSlave):
         film_slip(v)
         contact, intermolecular = film_hdi(v)
         return BearingSetup(film_design(v, _DEFAULT_DESIGN), conditions, (int(v["grid.nx"]), int(v["grid.ny"])),
-                            v["bearing.slip"], contact, intermolecular, float(v["film.min_spacing"]))
+                            v["bearing.slip"], contact, intermolecular, float(v["film.min_spacing"]), film_scheme(v))
 
     def _axes(self) -> TableAxes:
         v = self.values

@@ -43,7 +43,7 @@ import numpy as np
 from ..contract import ATTITUDE_NAMES, BEARING, LOAD_NAMES, STATIC_ATTITUDE_NAMES, STATIC_LOAD_NAMES
 from ..fmi.slave import ContractSlave, StepRejected
 from ..fmi.variables import Var
-from .film_parameters import film_conditions, film_design, film_hdi, film_parameter_vars, film_slip
+from .film_parameters import film_conditions, film_design, film_hdi, film_parameter_vars, film_scheme, film_slip
 from .linear_slave import _ratio_unit
 from .reynolds import DEFAULT_DESIGN, Attitude, GridError, load_design
 from .reynolds.dynamic import (Equilibrium, FilmBearing, TransientBearing, TransientConvergenceError,
@@ -236,6 +236,7 @@ class ReynoldsBearingSlave(ContractSlave):
         conditions = film_conditions(v)
         grid = (int(v["grid.nx"]), int(v["grid.ny"]))
         slip = film_slip(v)
+        scheme = film_scheme(v)
         contact, intermolecular = film_hdi(v)
         settings = TransientSettings(tolerance=v["solver.tolerance"], max_substep=v["solver.max_substep"],
                                      motion_fraction=v["solver.motion_fraction"],
@@ -250,7 +251,8 @@ class ReynoldsBearingSlave(ContractSlave):
         if not (math.isfinite(v["linearization.interval"]) and v["linearization.interval"] >= 0):
             raise ValueError(f"linearization.interval = {v['linearization.interval']!r} s must be >= 0")
         try:
-            bearing = FilmBearing(design, conditions, grid=grid, slip=slip, min_film=v["film.min_spacing"])
+            bearing = FilmBearing(design, conditions, grid=grid, slip=slip, min_film=v["film.min_spacing"],
+                                  scheme=scheme)
         except GridError as exc:
             raise ValueError(f"grid.nx, grid.ny = {grid}: {exc}") from None
         except ValueError as exc:
@@ -263,7 +265,8 @@ class ReynoldsBearingSlave(ContractSlave):
         targets = np.array([v[n] for n in STATIC_LOAD_NAMES], float)
         if not targets[0] > 0:
             raise ValueError(f"static.preload = {targets[0]!r} N must be positive (the gram load to carry)")
-        self.equilibrium = self._equilibrium(design, conditions, grid, slip.name, contact, intermolecular, targets)
+        self.equilibrium = self._equilibrium(design, conditions, grid, slip.name, scheme, contact, intermolecular,
+                                             targets)
         for name, value in zip(STATIC_ATTITUDE_NAMES, self.equilibrium.attitude.as_array()):
             v[name] = float(value)
         self.state = self.transient.start(self.equilibrium.attitude, self.equilibrium.P, self.time)
@@ -271,11 +274,12 @@ class ReynoldsBearingSlave(ContractSlave):
         self._write_outputs()
         self._prepared_for = signature
 
-    def _equilibrium(self, design, conditions, grid, slip, contact, intermolecular, targets):
+    def _equilibrium(self, design, conditions, grid, slip, scheme, contact, intermolecular, targets):
         v = self.values
         key_data = {"format": _CACHE_FORMAT, "code": _SOURCE_DIGEST,
                     "design": json.dumps(_design_record(design), sort_keys=True),
-                    "conditions": asdict(conditions), "grid": grid, "slip": slip, "contact": asdict(contact),
+                    "conditions": asdict(conditions), "grid": grid, "slip": slip, "scheme": scheme,
+                    "contact": asdict(contact),
                     "intermolecular": asdict(intermolecular), "min_film": v["film.min_spacing"],
                     "targets": [float(t) for t in targets]}
         key = hashlib.sha256(json.dumps(key_data, sort_keys=True, default=str).encode()).hexdigest()[:32]

@@ -131,9 +131,12 @@ def _scheme_exponential_value(x):
 
 
 def _scheme_power_law(x, derivative=True):
-    """A(x) = max(0, (1 - 0.1 x)^5) and A'(x) (None unless ``derivative``), x >= 0."""
+    """A(x) = max(0, (1 - 0.1 x)^5) and A'(x) (None unless ``derivative``), x >= 0; the powers by products
+    (``t**5`` takes numpy's general pow, ten times the time of the three products)."""
     t = np.maximum(0.0, 1.0 - 0.1 * x)
-    return t**5, (-0.5 * t**4 if derivative else None)
+    t4 = t * t
+    t4 *= t4
+    return t4 * t, (-0.5 * t4 if derivative else None)
 
 
 _SCHEME_FUNCS = {"exponential": _scheme_exponential, "power-law": _scheme_power_law}
