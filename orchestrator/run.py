@@ -175,6 +175,7 @@ def run_case(case: Case, structure_fmu: Path, bearing_fmu: Path, settings: RunSe
     summary["coupling"]["passes"] = system.passes
     summary["bearing_fmu"] = str(bearing_fmu)
     summary["structure_fmu"] = str(structure_fmu)
+    summary["fmu_parameters"] = {"bearing": dict(bearing_parameters or {}), "structure": dict(structure_parameters or {})}
     summary["fmu_sha256"] = {"structure": file_sha256(structure_fmu), "bearing": file_sha256(bearing_fmu)}
     summary["files"] = {"timeseries": str(recorder.write_csv(folder / "timeseries.csv")),
                         "contacts": str(write_contacts(folder / "contacts.csv", contact_events(recorder.column)))}

@@ -77,6 +77,16 @@ def _cli(args, capsys):
     (["--contact-tolerance", "nan"], "--contact-tolerance nan"),
     (["--bearing", "nothere.fmu"], "--bearing nothere.fmu: no such file"),
     (["--bearing", "quadratic"], "--bearing 'quadratic'"),
+    (["--bearing-parameter", "grid.scheme"], "--bearing-parameter 'grid.scheme': write NAME=VALUE"),
+    (["--bearing-parameter", "grid.shceme=power-law"], "has no parameter 'grid.shceme'; did you mean grid.scheme"),
+    (["--bearing-parameter", "bearing.force=1"], "declares 'bearing.force' as output, not as a parameter"),
+    (["--bearing-parameter", "grid.nx=10.5"], "grid.nx of ReynoldsBearing.fmu is an Integer parameter"),
+    (["--bearing-parameter", "operating.rpm=fast"], "operating.rpm of ReynoldsBearing.fmu is a Real parameter"),
+    (["--bearing-parameter", "static.use_cache=maybe"], "is a Boolean parameter; give true or false"),
+    (["--bearing-parameter", "grid.nx=61", "--bearing-parameter", "grid.nx=81"], "grid.nx is given twice"),
+    (["--bearing-parameter", "static.preload=0.03"], "static.preload is set from the case"),
+    (["--structure-parameter", "shock.amplitude_g=200"], "shock.amplitude_g is set from the case"),
+    (["--structure-parameter", "ramp.clearance=1e-4"], "change --ramp-clearance"),
 ])
 def test_bad_input_gets_a_one_line_error_and_status_2(args, needle, capsys, tmp_path):
     code, err = _cli(["run", "--out", str(tmp_path), *args], capsys)
@@ -113,3 +123,28 @@ def test_run_command_writes_csv_and_summary(tmp_path):
     header = (out / "III" / "timeseries.csv").read_text().splitlines()[0]
     assert header.startswith("time [s],") and "disk.displacement [m]" in header and "bearing.force [N]" in header
     assert "coupling.peak_contact_force [N]" in header
+
+
+def test_fmu_parameters_from_the_command_line_reach_the_fmus_and_the_summary(tmp_path, capsys):
+    """--bearing-parameter and --structure-parameter, typed by the FMUs' model descriptions: the Reynolds bearing
+    starts at the static attitude of the grid and scheme given (the in-process solve of the same bearing), and
+    summary.json records what was set."""
+    from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
+    from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, static_equilibrium
+    from fmus.airbearing.reynolds.hdi import HdiModel
+    from orchestrator.cases import CASES
+
+    code, err = _cli(["run", "--case", "I", "--t-end", "3e-6", "--workers", "1", "--out", str(tmp_path),
+                      "--bearing-parameter", "grid.scheme=power-law", "--bearing-parameter", "grid.nx=41",
+                      "--bearing-parameter", "grid.ny = 33", "--bearing-parameter", "static.use_cache=false",
+                      "--structure-parameter", "integrator.rho_infinity=0.9"], capsys)
+    assert code == 0, err
+    summary = json.loads((tmp_path / "I" / "summary.json").read_text())
+    assert summary["fmu_parameters"] == {
+        "bearing": {"grid.scheme": "power-law", "grid.nx": 41, "grid.ny": 33, "static.use_cache": False},
+        "structure": {"integrator.rho_infinity": 0.9}}
+    design = load_design()
+    bearing = FilmBearing(design, OperatingConditions(), grid=(41, 33), scheme="power-law")
+    eq = static_equilibrium(TransientBearing(bearing, HdiModel(design, bearing.cells)),
+                            list(CASES["I"].static_load().values()), initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+    assert summary["static_attitude"]["flying_height_m"] == pytest.approx(eq.attitude.flying_height, rel=1e-8)

@@ -33,6 +33,11 @@ def register(subparsers) -> None:
     p.add_argument("--ramp-clearance", type=float, default=None, metavar="M", help="disk-ramp design clearance, m")
     p.add_argument("--ramp-stiffness", type=float, default=None, metavar="N_PER_M", help="disk-ramp contact stiffness")
     p.add_argument("--no-ramp", action="store_true", help="disable disk-ramp contact in every case")
+    p.add_argument("--bearing-parameter", action="append", default=None, metavar="NAME=VALUE",
+                   help="set a parameter of the bearing FMU, SI units, repeatable (e.g. grid.scheme=power-law, "
+                        "grid.nx=161); checked against the FMU's model description before any run")
+    p.add_argument("--structure-parameter", action="append", default=None, metavar="NAME=VALUE",
+                   help="set a parameter of the structure FMU, SI units, repeatable (e.g. integrator.rho_infinity=0.9)")
     p.add_argument("--out", default="results", metavar="DIR", help="output folder (default ./results)")
     p.add_argument("--ssp", default=None, metavar="PACKAGE.ssp",
                    help="run an SSP package (hddshock export-ssp, or one you edited): its FMUs, parameters and "
@@ -53,6 +58,7 @@ def handle(args) -> int:
     from ..cases import select
     from ..coupling import CouplingSettings
     from ..errors import UsageError
+    from ..overrides import fmu_parameters
     from ..run import RunSettings, check_fmu
     from ..workers import default_workers, run_cases
 
@@ -64,8 +70,9 @@ def handle(args) -> int:
     if args.resume:
         from ..checkpoint import resume_run
 
-        if args.ssp:
-            raise UsageError("--resume continues a checkpointed run with its own FMUs and settings; drop --ssp")
+        if args.ssp or args.bearing_parameter or args.structure_parameter:
+            raise UsageError("--resume continues a checkpointed run with its own FMUs, parameters and settings; "
+                             "drop --ssp, --bearing-parameter and --structure-parameter")
         summary = resume_run(args.resume, checkpoint_every=args.checkpoint_every)
         _report(summary, Path(args.resume))
         return 0
@@ -106,9 +113,13 @@ def handle(args) -> int:
     else:
         bearing = resolve_fmu(args.bearing or "reynolds", "--bearing")
         structure = resolve_fmu(args.structure or "structure", "--structure")
-        parameters = {}
+        parameters = {"structure_parameters": {}, "bearing_parameters": {}}
     check_fmu(bearing, "bearing")
     check_fmu(structure, "structure")
+    parameters["bearing_parameters"].update(
+        fmu_parameters(args.bearing_parameter, bearing, "bearing", "--bearing-parameter"))
+    parameters["structure_parameters"].update(
+        fmu_parameters(args.structure_parameter, structure, "structure", "--structure-parameter"))
     from ..errors import RunError
     from ..study import write_study
 
