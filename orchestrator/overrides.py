@@ -47,7 +47,8 @@ def fmu_parameters(assignments: list[str] | None, fmu: Path, role: str, option: 
     for text in assignments:
         name, sep, value = (part.strip() for part in text.partition("="))
         if not sep or not name:
-            raise UsageError(f"{option} {text!r}: write NAME=VALUE, e.g. {option} {parameters[0]}=...")
+            example = parameters[0] if parameters else "NAME"
+            raise UsageError(f"{option} {text!r}: write NAME=VALUE, e.g. {option} {example}=VALUE")
         if name in CASE_SET[role]:
             raise UsageError(f"{option} {text!r}: {name} is set from the case; change {CASE_SET[role][name]}")
         var = variables.get(name)
