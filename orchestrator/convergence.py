@@ -16,6 +16,10 @@ peaks are taken from the time series over the span both runs reached, so an inte
 still compared up to where it got (``compared_until_s``).
 The defaults of ``hddshock run`` are the coarsest (dt, tol, ctol) whose changes stay below 2 %.
 
+With ``bearing_grid`` (NX, NY) a fifth variant, ``fine_grid``, runs the base settings with the bearing's
+``grid.nx``, ``grid.ny`` set to it: the spatial discretization of the air bearing in the coupled response
+(for a static attitude alone, docs/airbearing.md has the grid study).
+
 Where the slider lands and bounces, two runs follow each other only so far (a landing is chaotic
 at the tolerance's scale, docs/study.md). ``agree_until_s`` is the time up to which the refined
 run's minimum clearance stays within AGREEMENT of the base run's (on the base run's times, the
@@ -72,6 +76,8 @@ SUMS = ("head_disk_contact_impulse_Ns",)
 #: the refined runs, as convergence.md and the command name them
 LABELS = {"half_dt": "half dt", "tight_tolerance": "tolerance/10", "tight_contact": "contact tolerance/4"}
 VARIANTS = ("base", *LABELS)
+#: the optional variant on a finer bearing grid (``bearing_grid``)
+GRID_VARIANT = "fine_grid"
 #: the refined run's minimum clearance agrees with the base run's within this fraction of it, or 1 nm
 AGREEMENT = 0.02
 #: stretches of disagreement closer than this (s) are reported as one
@@ -102,9 +108,27 @@ def variant_settings(settings: RunSettings) -> dict[str, RunSettings]:
     }
 
 
-def reusable(folder: Path, case: Case, settings: RunSettings, fmu_sha256: dict) -> bool:
+def variant_runs(settings: RunSettings, bearing_grid: tuple[int, int] | None = None) -> dict[str, tuple]:
+    """The study's runs: variant -> (its settings, its bearing FMU parameters); ``fine_grid`` with ``bearing_grid``."""
+    runs = {name: (s, {}) for name, s in variant_settings(settings).items()}
+    if bearing_grid is not None:
+        runs[GRID_VARIANT] = (settings, {"grid.nx": int(bearing_grid[0]), "grid.ny": int(bearing_grid[1])})
+    return runs
+
+
+def variant_labels(variants, bearing_grid: tuple[int, int] | None = None) -> dict[str, str]:
+    """The refined variants' names as convergence.md and the command print them."""
+    labels = {name: LABELS[name] for name in variants if name in LABELS}
+    if GRID_VARIANT in variants:
+        labels[GRID_VARIANT] = f"bearing grid {bearing_grid[0]} x {bearing_grid[1]}"
+    return labels
+
+
+def reusable(folder: Path, case: Case, settings: RunSettings, fmu_sha256: dict,
+             bearing_parameters: dict | None = None) -> bool:
     """Whether ``folder`` holds the completed run ``settings`` asks for, made with the FMU files whose
-    digests ``fmu_sha256`` gives ({"structure": ..., "bearing": ...}, summary.json's field)."""
+    digests ``fmu_sha256`` gives ({"structure": ..., "bearing": ...}, summary.json's field) and with the
+    bearing FMU parameters ``bearing_parameters`` set (none by default; summary.json's ``fmu_parameters``)."""
     path = folder / "summary.json"
     if not path.is_file():
         return False
@@ -120,13 +144,16 @@ def reusable(folder: Path, case: Case, settings: RunSettings, fmu_sha256: dict) 
             and coupling.get("tolerance") == settings.coupling.tolerance and coupling.get("mode") == settings.coupling.mode
             and coupling.get("contact_tolerance") == contact_tolerance(settings.coupling)
             and coupling.get("contact_floor_preloads") == settings.coupling.contact_floor
-            and summary.get("fmu_sha256") == fmu_sha256)
+            and summary.get("fmu_sha256") == fmu_sha256
+            and summary.get("fmu_parameters", {}).get("bearing", {}) == (bearing_parameters or {}))
 
 
 def study(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: RunSettings, out_dir: Path,
-          workers: int = 1, reuse: bool = False, checkpoint_every: int = 0, say=print) -> dict[str, dict]:
-    """Base, half-step, tenth-tolerance and quarter-contact-tolerance runs of ``cases``; per case its comparison
-    (module docstring), also written to ``out_dir/convergence.json`` and ``convergence.md``.
+          workers: int = 1, reuse: bool = False, checkpoint_every: int = 0, say=print,
+          bearing_grid: tuple[int, int] | None = None, bearing_parameters: dict | None = None) -> dict[str, dict]:
+    """Base, half-step, tenth-tolerance and quarter-contact-tolerance runs of ``cases`` (and the finer bearing
+    grid's with ``bearing_grid``), every run with ``bearing_parameters`` set; per case its comparison (module
+    docstring), also written to ``out_dir/convergence.json`` and ``convergence.md``.
 
     A variant that fails or is interrupted is compared up to where it got. On an interrupt the
     comparison of what was computed is written before KeyboardInterrupt goes on."""
@@ -134,44 +161,49 @@ def study(cases: list[Case], structure_fmu: Path, bearing_fmu: Path, settings: R
     started = time.time()
     jobs, reused = [], set()
     digests = {"structure": file_sha256(structure_fmu), "bearing": file_sha256(bearing_fmu)} if reuse else None
+    runs_of = variant_runs(settings, bearing_grid)
     for case in cases:
-        for name, s in variant_settings(settings).items():
+        for name, (s, own) in runs_of.items():
             folder = out_dir / case.name / name
-            if reuse and reusable(folder / case.name, case, s, digests):
+            parameters = {**(bearing_parameters or {}), **own}
+            if reuse and reusable(folder / case.name, case, s, digests, parameters):
                 say(f"case {case.name} {name}: reusing the completed run in {folder / case.name}")
                 reused.add((case.name, name))
             else:
-                jobs.append(Job(case, replace(s, progress_label=f"{case.name} {name}"), folder))
+                jobs.append(Job(case, replace(s, progress_label=f"{case.name} {name}"), folder, parameters))
     try:
         run_jobs(jobs, structure_fmu, bearing_fmu, workers, checkpoint_every=checkpoint_every)
     finally:
         results = {}
         for case in cases:
             runs = {}
-            for name in VARIANTS:   # the runs reused or written now; a folder's older run is not this study's
+            for name in runs_of:   # the runs reused or written now; a folder's older run is not this study's
                 folder = out_dir / case.name / name / case.name
                 summary = folder / "summary.json"
                 if (case.name, name) in reused or (summary.is_file() and summary.stat().st_mtime >= started):
                     runs[name] = folder
-            results[case.name] = compare(case, runs, settings)
+            results[case.name] = compare(case, runs, settings, tuple(runs_of), bearing_grid)
         _write(out_dir, results)
     return results
 
 
-def compare(case: Case, runs: dict[str, Path], settings: RunSettings) -> dict:
-    """The comparison of one case's variants from the time series in the folders ``runs`` (variant -> run
-    folder; a variant missing there was not run)."""
+def compare(case: Case, runs: dict[str, Path], settings: RunSettings, variants: tuple[str, ...] = VARIANTS,
+            bearing_grid: tuple[int, int] | None = None) -> dict:
+    """The comparison of one case's ``variants`` from the time series in the folders ``runs`` (variant -> run
+    folder; a variant missing there was not run); ``bearing_grid`` that of the fine_grid variant."""
     summaries = {name: json.loads((folder / "summary.json").read_text()) for name, folder in runs.items()}
     result = {"case": case.name, "dt_s": settings.dt, "tolerance": settings.coupling.tolerance,
               "contact_tolerance": contact_tolerance(settings.coupling),
-              "status": {name: summaries[name]["status"] if name in runs else "not run" for name in VARIANTS},
+              "bearing_grid": None if bearing_grid is None else [int(n) for n in bearing_grid],
+              "labels": variant_labels(variants, bearing_grid),
+              "status": {name: summaries[name]["status"] if name in runs else "not run" for name in variants},
               "summaries": {}, "changes": {}, "compared_until_s": {}, "agree_until_s": {}, "apart_s": {},
               "parted_s": {}, "whole_span_changes": {}}
     if "base" not in runs:
         return result
     series = {name: read_csv(folder / "timeseries.csv") for name, folder in runs.items()}
     base = series["base"]
-    for name in VARIANTS:
+    for name in variants:
         if name not in series:
             continue
         refined = series[name]
@@ -253,8 +285,10 @@ def _write(out_dir: Path, results: dict) -> None:
 
 
 def markdown(results: dict) -> str:
-    """convergence.md: per case, each peak value in the four runs and its change, against the 2 % criterion."""
-    lines = ["# Convergence in the communication step, the coupling tolerance and the contact tolerance", "",
+    """convergence.md: per case, each peak value in the study's runs and its change, against the 2 % criterion."""
+    grid = any(r.get("bearing_grid") for r in results.values())
+    lines = ["# Convergence in the communication step, the coupling tolerance" + (", the contact tolerance and the "
+             "bearing grid" if grid else " and the contact tolerance"), "",
              f"Change = |refined - base| / max(|base|, floor); criterion {CRITERION:.0%}. Peaks over the span "
              "both runs reached; 'agree until': the refined run's minimum clearance within "
              f"{AGREEMENT:.0%} (or 1 nm) of the base run's up to then; 'apart': where it is not (stretches less "
@@ -268,7 +302,8 @@ def markdown(results: dict) -> str:
         lines += ["| run | status | reached | compared to | agree until | apart | parted | passes/step | wall |",
                   "|---|---|---|---|---|---|---|---|---|"]
         ms = lambda t: "" if t is None else f"{t * 1e3:.4g} ms"
-        for v in VARIANTS:
+        labels = r.get("labels", LABELS)
+        for v in r["status"]:
             s = r["summaries"].get(v)
             if s is None:
                 lines.append(f"| {v} | {r['status'][v]} | | | | | | | |")
@@ -277,13 +312,13 @@ def markdown(results: dict) -> str:
                          f"{ms(r['agree_until_s'].get(v))} | {_stretches(r['apart_s'].get(v))} | "
                          f"{ms(r.get('parted_s', {}).get(v))} | "
                          f"{_fmt(s.get('mean_iterations'), '.2f')} | {_fmt(s.get('wall_time_s'), '.0f', ' s')} |")
-        lines += ["", "| value | base | " + " | ".join(f"{label} | change" for label in LABELS.values()) + " |",
-                  "|---|---|" + "---|---|" * len(LABELS)]
+        lines += ["", "| value | base | " + " | ".join(f"{label} | change" for label in labels.values()) + " |",
+                  "|---|---|" + "---|---|" * len(labels)]
         for q in QUANTITIES:
             if q not in r["summaries"].get("base", {}):
                 continue
             row = [q, _value(r["summaries"]["base"][q])]
-            for v in LABELS:
+            for v in labels:
                 change = r["changes"].get(v, {}).get(q)
                 whole = r.get("whole_span_changes", {}).get(v, {}).get(q)
                 row += [_value(r["summaries"].get(v, {}).get(q, "")),

@@ -28,7 +28,7 @@ import os
 import signal
 import sys
 from concurrent.futures import FIRST_COMPLETED, ProcessPoolExecutor, wait
-from dataclasses import dataclass, replace
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 from tqdm import tqdm
@@ -41,6 +41,8 @@ from .run import RunSettings, run_case
 #: s, about what 5 ms of each of the paper's cases take at the default settings and models on two cores
 #: (the session-20 runs, docs/history/study_speed.md); only to start the longest runs first. Other case names: 60 s
 TYPICAL_WALL_S = {"I": 42.0, "II": 66.0, "III": 271.0}
+#: the Reynolds bearing's default grid.nx, grid.ny (fmus/airbearing/reynolds_slave.py), for the ordering's cost estimate
+TYPICAL_GRID = (101, 81)
 _STOP_SIGNALS = (signal.SIGINT, signal.SIGTERM)
 _MASKS = hasattr(signal, "pthread_sigmask")
 
@@ -60,11 +62,13 @@ def default_workers(n_cases: int) -> int:
 
 @dataclass(frozen=True)
 class Job:
-    """One run of ``run_case``: its case, settings and output folder (it writes ``out_dir/<case>/``)."""
+    """One run of ``run_case``: its case, settings and output folder (it writes ``out_dir/<case>/``), and
+    bearing FMU parameters of its own (set over the options' ``bearing_parameters``)."""
 
     case: Case
     settings: RunSettings
     out_dir: Path
+    bearing_parameters: dict = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -72,9 +76,11 @@ class Job:
 
     @property
     def expected_wall_s(self) -> float:
-        """The case's typical wall time (TYPICAL_WALL_S) scaled by the number of steps (a half step: twice),
-        s; for ordering only."""
-        return TYPICAL_WALL_S.get(self.case.name, 60.0) * RunSettings.dt / self.settings.dt
+        """The case's typical wall time (TYPICAL_WALL_S) scaled by the number of steps (a half step: twice)
+        and by the bearing's grid nodes, s; for ordering only."""
+        nx, ny = (self.bearing_parameters.get(f"grid.{n}", d) for n, d in zip(("nx", "ny"), TYPICAL_GRID))
+        return (TYPICAL_WALL_S.get(self.case.name, 60.0) * RunSettings.dt / self.settings.dt
+                * nx * ny / (TYPICAL_GRID[0] * TYPICAL_GRID[1]))
 
 
 def start_order(jobs: list[Job]) -> list[int]:
@@ -115,6 +121,8 @@ def run_jobs(jobs: list[Job], structure_fmu: Path, bearing_fmu: Path, workers: i
 
 
 def _run_job(job: Job, structure_fmu, bearing_fmu, options) -> dict:
+    if job.bearing_parameters:
+        options = {**options, "bearing_parameters": {**options.get("bearing_parameters", {}), **job.bearing_parameters}}
     return run_case(job.case, structure_fmu, bearing_fmu, job.settings, job.out_dir, **options)
 
 

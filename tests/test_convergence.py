@@ -190,3 +190,44 @@ def test_a_sum_is_judged_up_to_where_the_runs_last_part(study, built_fmus, tmp_p
         row = next(line for line in (out / "convergence.md").read_text().splitlines()
                    if line.startswith("| head_disk_contact_impulse_Ns |"))
         assert f"{judged} to 0.06 ms (whole span 50.00%)" in row.split("|")[4]
+
+
+def test_a_finer_bearing_grid_is_a_fifth_run(built_fmus, tmp_path, capsys):
+    """--bearing-grid: the fine_grid run has the Reynolds bearing on that grid (its summary's fmu_parameters; the
+    other runs on the grid --bearing-parameter gives every run), it is compared like the others (its changes
+    recomputed from the summaries), named in convergence.md, reused by --reuse only for the same grid."""
+    from orchestrator.build import default_fmu
+
+    bearing = str(default_fmu("reynolds"))
+    args = ["convergence", "--case", "I", "--bearing", bearing, "--structure", str(built_fmus["structure"]),
+            "--t-end", "1e-5", "--out", str(tmp_path), "--bearing-parameter", "grid.nx=41",
+            "--bearing-parameter", "grid.ny=33", "--workers", "2"]
+    assert main([*args, "--bearing-grid", "61", "49"]) == 0
+    summaries = {name: json.loads((tmp_path / "I" / name / "I" / "summary.json").read_text())
+                 for name in (*VARIANTS, "fine_grid")}
+    assert summaries["fine_grid"]["fmu_parameters"]["bearing"] == {"grid.nx": 61, "grid.ny": 49}
+    assert all(summaries[n]["fmu_parameters"]["bearing"] == {"grid.nx": 41, "grid.ny": 33} for n in VARIANTS)
+    assert (summaries["fine_grid"]["static_attitude"]["flying_height_m"]
+            != summaries["base"]["static_attitude"]["flying_height_m"])
+    result = json.loads((tmp_path / "convergence.json").read_text())["I"]
+    assert result["status"] == dict.fromkeys((*VARIANTS, "fine_grid"), "completed")
+    assert result["labels"]["fine_grid"] == "bearing grid 61 x 49"
+    assert result["changes"]["fine_grid"] == pytest.approx(relative_changes(summaries["base"], summaries["fine_grid"]),
+                                                           rel=1e-6, abs=1e-8)
+    assert result["changes"]["fine_grid"]["min_clearance_m"] > 0
+    assert "| fine_grid | completed |" in (tmp_path / "convergence.md").read_text()
+    assert "bearing grid 61 x 49: " in capsys.readouterr().out
+    assert main([*args, "--bearing-grid", "61", "49", "--reuse"]) == 0
+    assert capsys.readouterr().out.count("reusing the completed run") == 5
+    assert main([*args, "--bearing-grid", "51", "41", "--reuse"]) == 0    # another grid: the fine_grid run again
+    out = capsys.readouterr().out
+    assert out.count("reusing the completed run") == 4 and "case I fine_grid: reusing" not in out
+    assert json.loads((tmp_path / "I" / "fine_grid" / "I" / "summary.json").read_text())[
+        "fmu_parameters"]["bearing"] == {"grid.nx": 51, "grid.ny": 41}
+
+
+def test_bearing_grid_options_are_checked_against_the_bearing(built_fmus, tmp_path, capsys):
+    assert _study(built_fmus, tmp_path, "--bearing-grid", "161", "133") == 2
+    assert "--bearing-grid 'grid.nx=161': LinearBearing.fmu has no parameter 'grid.nx'" in capsys.readouterr().err
+    assert _study(built_fmus, tmp_path, "--bearing-parameter", "K_11=nan") == 2
+    assert "K_11 of LinearBearing.fmu is a Real parameter" in capsys.readouterr().err

@@ -9,7 +9,8 @@ def register(subparsers) -> None:
                               help="check that halving dt and tightening the tolerances change little",
                               description="Run a case at (dt, tol, ctol), (dt/2, tol, ctol), (dt, tol/10, ctol) and "
                                           "(dt, tol, ctol/4), ctol the head-disk contact tolerance, and report the "
-                                          "relative change of every summary value.")
+                                          "relative change of every summary value; with --bearing-grid also the "
+                                          "base settings on a finer bearing grid.")
     p.add_argument("--case", default="all", help="I, II, III or all (default)")
     p.add_argument("--bearing", default="reynolds",
                    help="reynolds (default, as for run), quasistatic, linear, or the path of a bearing FMU")
@@ -20,6 +21,12 @@ def register(subparsers) -> None:
     p.add_argument("--tolerance", type=float, default=1e-6)
     p.add_argument("--contact-tolerance", type=float, default=None, metavar="REL",
                    help="as for run (default 0.02); a quarter of it in the tight_contact run")
+    p.add_argument("--bearing-grid", nargs=2, type=int, default=None, metavar=("NX", "NY"),
+                   help="a fifth run, fine_grid, with the bearing's grid.nx, grid.ny set to NX, NY (e.g. 161 133 "
+                        "against the Reynolds bearing's 101 x 81; over a grid of --bearing-parameter): the air "
+                        "bearing's spatial convergence")
+    p.add_argument("--bearing-parameter", action="append", default=None, metavar="NAME=VALUE",
+                   help="set a parameter of the bearing FMU in every run, as for run (repeatable)")
     p.add_argument("--out", default="results/convergence", metavar="DIR")
     p.add_argument("--workers", type=int, default=None, metavar="N",
                    help="runs side by side in N worker processes (default: one per core, at most one per run)")
@@ -35,9 +42,10 @@ def register(subparsers) -> None:
 def handle(args) -> int:
     from ..build import resolve_fmu
     from ..cases import select
-    from ..convergence import CRITERION, LABELS, VARIANTS, study, worst_change
+    from ..convergence import CRITERION, VARIANTS, study, worst_change
     from ..coupling import CouplingSettings
     from ..errors import UsageError
+    from ..overrides import fmu_parameters
     from ..run import RunSettings, check_fmu
     from ..workers import default_workers
     from .run import contact_tolerance_option
@@ -46,6 +54,11 @@ def handle(args) -> int:
     structure = resolve_fmu(args.structure or "structure", "--structure")
     check_fmu(bearing, "bearing")
     check_fmu(structure, "structure")
+    parameters = fmu_parameters(args.bearing_parameter, bearing, "bearing", "--bearing-parameter")
+    grid = None
+    if args.bearing_grid is not None:
+        grid = tuple(args.bearing_grid)
+        fmu_parameters([f"grid.nx={grid[0]}", f"grid.ny={grid[1]}"], bearing, "bearing", "--bearing-grid")
     if args.workers is not None and args.workers < 1:
         raise UsageError(f"--workers {args.workers}: give a positive number of processes (1: one run after the other)")
     if args.checkpoint_every < 0:
@@ -58,13 +71,15 @@ def handle(args) -> int:
     settings = RunSettings(args.t_end, args.dt, coupling)
     cases = select(args.case)
     out = Path(args.out)
-    workers = args.workers if args.workers is not None else default_workers(len(cases) * len(VARIANTS))
-    results = study(cases, structure, bearing, settings, out, workers, args.reuse, args.checkpoint_every)
+    n_runs = len(cases) * (len(VARIANTS) + (grid is not None))
+    workers = args.workers if args.workers is not None else default_workers(n_runs)
+    results = study(cases, structure, bearing, settings, out, workers, args.reuse, args.checkpoint_every,
+                    bearing_grid=grid, bearing_parameters=parameters)
     failed = False
     for name, result in results.items():
         changes = result["changes"]
         parts = [f"{label}: {max(changes[v].values()) * 100:.2f} % to {result['compared_until_s'][v] * 1e3:.4g} ms"
-                 for v, label in LABELS.items() if v in changes]
+                 for v, label in result["labels"].items() if v in changes]
         if not parts:
             print(f"case {name}: nothing to compare ({', '.join(f'{v} {s}' for v, s in result['status'].items())})")
             failed = True
