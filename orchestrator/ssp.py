@@ -91,17 +91,19 @@ class SspSystem:
 
 # -- export --------------------------------------------------------------------------------------
 def export_ssp(out: Path, structure_fmu: Path, bearing_fmu: Path, case: Case, t_end: float, dt: float,
-               ramp_stiffness: float = 1e5, ramp_clearance: float = 180e-6) -> Path:
-    """Write the SSP package of ``case`` with these FMUs to ``out``; returns ``out``."""
+               ramp_stiffness: float = 1e5, ramp_clearance: float = 180e-6, bearing_parameters: dict | None = None,
+               structure_parameters: dict | None = None) -> Path:
+    """Write the SSP package of ``case`` with these FMUs to ``out``, the FMU parameters given bound over their
+    start values; returns ``out``."""
     out = Path(out)
     fmus = {"structure": Path(structure_fmu), "bearing": Path(bearing_fmu)}
     descriptions = {role: read_description(path) for role, path in fmus.items()}
     static_load = case.static_load()
-    attitude = equilibrium_attitude(fmus["bearing"], static_load)
+    attitude = equilibrium_attitude(fmus["bearing"], static_load, bearing_parameters)
     values = {
-        "structure": {"structure.model": case.structure_model, "ramp.clearance": ramp_clearance,
-                      **case.shock.parameters(), **static_load, **attitude},
-        "bearing": dict(static_load),
+        "structure": {**(structure_parameters or {}), "structure.model": case.structure_model,
+                      "ramp.clearance": ramp_clearance, **case.shock.parameters(), **static_load, **attitude},
+        "bearing": {**(bearing_parameters or {}), **static_load},
     }
     parameters = {role: _parameter_rows(descriptions[role], values[role]) for role in fmus}
     sources = {role: f"resources/{descriptions[role].coSimulation.modelIdentifier}.fmu" for role in fmus}
@@ -117,12 +119,13 @@ def export_ssp(out: Path, structure_fmu: Path, bearing_fmu: Path, case: Case, t_
     return out
 
 
-def equilibrium_attitude(bearing_fmu: Path, static_load: dict) -> dict:
-    """The bearing's static attitude for the static load (its initialization, as our master does it)."""
+def equilibrium_attitude(bearing_fmu: Path, static_load: dict, parameters: dict | None = None) -> dict:
+    """The bearing's static attitude for the static load (its initialization, as our master does it), with
+    ``parameters`` set."""
     with Fmu(bearing_fmu, "equilibrium") as b:
         try:
             b.setup(0.0)
-            b.set(static_load)
+            b.set({**(parameters or {}), **static_load})
             b.enter_initialization()
             return {name: b.get(name) for name in STATIC_ATTITUDE_NAMES}
         except FmuError as exc:

@@ -88,6 +88,18 @@ def test_export_is_a_valid_ssp_that_fmpy_reads_back(built_fmus, tmp_path, cache)
     assert float(bearing["K_11"]) == 1.2e6
 
 
+def test_export_binds_the_parameters_given_and_the_equilibrium_they_make(built_fmus, tmp_path, cache):
+    """--bearing-parameter, --structure-parameter: the values are bound in the package, and the static attitude
+    bound for the structure is the bearing's with them (the linear bearing's static.flying_height is a parameter)."""
+    package = export(built_fmus, tmp_path / "system.ssp", "--bearing-parameter", "K_11=2.4e6", "--bearing-parameter",
+                     "static.flying_height=12e-9", "--structure-parameter", "integrator.rho_infinity=0.9")
+    structure = {p.name: p.value for p in read_ssv(str(package), "resources/structure.ssv").parameters}
+    bearing = {p.name: p.value for p in read_ssv(str(package), "resources/bearing.ssv").parameters}
+    assert float(bearing["K_11"]) == 2.4e6 and float(bearing["static.flying_height"]) == 12e-9
+    assert float(structure["static.flying_height"]) == 12e-9
+    assert float(structure["integrator.rho_infinity"]) == 0.9
+
+
 def test_run_ssp_reproduces_the_direct_run(built_fmus, tmp_path, cache, capsys):
     case = dataclasses.replace(CASES["II"], shock=SHORT)  # the package's case: same structure model
     settings = RunSettings(t_end=2e-4, dt=1e-6, coupling=CouplingSettings(tolerance=1e-10), progress=False)

@@ -18,6 +18,10 @@ def register(subparsers) -> None:
     p.add_argument("--dt", type=float, default=1e-6, metavar="S", help="communication step, s (default 1e-6)")
     p.add_argument("--ramp-stiffness", type=float, default=1e5, metavar="N_PER_M", help="disk-ramp contact stiffness")
     p.add_argument("--ramp-clearance", type=float, default=180e-6, metavar="M", help="disk-ramp design clearance, m")
+    p.add_argument("--bearing-parameter", action="append", default=None, metavar="NAME=VALUE",
+                   help="a parameter value of the bearing FMU for the package, as for run (repeatable)")
+    p.add_argument("--structure-parameter", action="append", default=None, metavar="NAME=VALUE",
+                   help="a parameter value of the structure FMU for the package, as for run (repeatable)")
     p.set_defaults(func=handle)
 
 
@@ -25,6 +29,7 @@ def handle(args) -> int:
     from ..build import resolve_fmu
     from ..cases import select
     from ..errors import UsageError
+    from ..overrides import fmu_parameters
     from ..ramp import RampContact
     from ..run import RunSettings, check_fmu
     from ..ssp import export_ssp
@@ -41,6 +46,8 @@ def handle(args) -> int:
     check_fmu(bearing, "bearing")
     check_fmu(structure, "structure")
     out = export_ssp(Path(args.out), structure, bearing, case, args.t_end, args.dt, args.ramp_stiffness,
-                     args.ramp_clearance)
+                     args.ramp_clearance,
+                     fmu_parameters(args.bearing_parameter, bearing, "bearing", "--bearing-parameter"),
+                     fmu_parameters(args.structure_parameter, structure, "structure", "--structure-parameter"))
     print(f"case {case.name} ({case.description}), {bearing.name} + {structure.name} -> {out}")
     return 0
