@@ -7,7 +7,10 @@ stiffness of the steady Reynolds bearing linearized at the case's static load an
 of its squeeze damping (:func:`linearized_reynolds`; fmus.airbearing.quasistatic.
 reynolds_reference: same design, grid and head-disk forces as the ReynoldsBearing FMU), so it is
 the linearization of the same bearing, the paper's decoupled model; ``linear_parameters=False``
-keeps the LinearBearing's own defaults.
+keeps the LinearBearing's own defaults. ``bearing_parameters`` ({label: {name: value}}) are set on each
+bearing (over the linearization's); the film parameters among them (design, operating point, grid,
+scheme, slip, contact, intermolecular, film floor) also shape the Reynolds bearing the linear one is
+linearized from.
 
 Written beside the runs:
 
@@ -79,20 +82,29 @@ def _bearing_names() -> list[str]:
     return [name for name in RECIPES if name != "structure"]
 
 
-def linearized_reynolds(case: Case) -> dict:
+def linearized_reynolds(case: Case, film: dict | None = None) -> dict:
     """LinearBearing parameters: the static attitude and K of the steady Reynolds bearing at the case's
-    load, and the diagonal of its low-frequency squeeze damping C.
+    load, and the diagonal of its low-frequency squeeze damping C; ``film`` the Reynolds bearing's parameters
+    that differ from the shipped defaults (fmus/airbearing/film_parameters.py names).
 
     Only C's diagonal: the full low-frequency C of the default ABS is not positive definite (its
     h-pitch coupling C12 C21 exceeds C11 C22; eigenvalue -7e-9 N m s/rad), so a linear bearing with
     the full matrix has a negatively damped mode and diverges (case I: at 1.13 ms). The squeeze
     damping is frequency dependent; its zero-frequency off-diagonal terms do not hold at the
     shock's frequencies."""
-    from fmus.airbearing.quasistatic import BearingSetup, reynolds_reference
+    from fmus.airbearing.film_parameters import film_parameter_vars, film_setup
+    from fmus.airbearing.quasistatic import TABLE_GRID, BearingSetup, reynolds_reference
 
+    if film:
+        try:
+            setup = film_setup({**{v.name: v.start for v in film_parameter_vars(TABLE_GRID)}, **film},
+                               BearingSetup().design)
+        except ValueError as exc:
+            raise UsageError(f"--bearing-parameter: {exc}") from None
+    else:
+        setup = BearingSetup()
     load = case.static_load()
-    ref = reynolds_reference(BearingSetup(), [load["static.preload"], load["static.pitch_moment"],
-                                              load["static.roll_moment"]])
+    ref = reynolds_reference(setup, [load["static.preload"], load["static.pitch_moment"], load["static.roll_moment"]])
     params = dict(zip(("static.flying_height", "static.pitch", "static.roll"), map(float, ref.attitude)))
     for symbol, matrix in (("K", ref.stiffness), ("C", np.diag(np.diag(ref.damping)))):
         params.update({f"{symbol}_{i + 1}{j + 1}": float(matrix[i, j]) for i in range(3) for j in range(3)})
@@ -100,7 +112,8 @@ def linearized_reynolds(case: Case) -> dict:
 
 
 def compare(case: Case, bearings: list[BearingChoice], structure_fmu: Path, settings: RunSettings, out_dir: Path,
-            linear_parameters: bool = True, threshold: float = THRESHOLD) -> dict:
+            linear_parameters: bool = True, threshold: float = THRESHOLD,
+            bearing_parameters: dict[str, dict] | None = None) -> dict:
     """Run ``case`` with every bearing, write the comparison (module docstring), return its JSON content."""
     out_dir = Path(out_dir)
     out_dir.mkdir(parents=True, exist_ok=True)
@@ -108,8 +121,11 @@ def compare(case: Case, bearings: list[BearingChoice], structure_fmu: Path, sett
         check_fmu(choice.fmu, "bearing")
     check_fmu(structure_fmu, "structure")
     runs, series = {}, {}
+    given = bearing_parameters or {}
+    film = _film_values(given)
     for choice in bearings:
-        params = linearized_reynolds(case) if (choice.builtin == "linear" and linear_parameters) else {}
+        linearized = choice.builtin == "linear" and linear_parameters
+        params = {**(linearized_reynolds(case, film) if linearized else {}), **given.get(choice.label, {})}
         started = time.perf_counter()
         try:
             summary = run_case(case, structure_fmu, choice.fmu, settings, out_dir / choice.label,
@@ -123,7 +139,7 @@ def compare(case: Case, bearings: list[BearingChoice], structure_fmu: Path, sett
             continue
         series[choice.label] = read_csv(folder / "timeseries.csv")
         runs[choice.label] = _bearing_summary(series[choice.label], summary, error, choice,
-                                              time.perf_counter() - started, params)
+                                              time.perf_counter() - started, linearized, given.get(choice.label, {}))
     reference = REFERENCE if REFERENCE in series else None
     if reference is not None:
         for label, s in series.items():
@@ -140,8 +156,16 @@ def compare(case: Case, bearings: list[BearingChoice], structure_fmu: Path, sett
     return result
 
 
+def _film_values(given: dict[str, dict]) -> dict:
+    """The film parameters (fmus/airbearing/film_parameters.py) among the values given to the bearings."""
+    from fmus.airbearing.film_parameters import film_parameter_vars
+
+    names = {v.name for v in film_parameter_vars((0, 0))}
+    return {name: value for values in given.values() for name, value in values.items() if name in names}
+
+
 def _bearing_summary(s: dict, summary: dict | None, error: str | None, choice: BearingChoice, wall: float,
-                     params: dict) -> dict:
+                     linearized: bool, given: dict) -> dict:
     t = s["time"]
     out = {
         "fmu": str(choice.fmu),
@@ -161,9 +185,11 @@ def _bearing_summary(s: dict, summary: dict | None, error: str | None, choice: B
         "max_contact_force_N": float(np.max(s["bearing.contact_force"])),
         "mean_coupling_iterations": float(np.mean(s["coupling.iterations"][1:])) if len(t) > 1 else 0.0,
     }
-    if params:
+    if linearized:
         out["parameters"] = ("static attitude and K of the steady Reynolds bearing at the case's static load, "
                              "the diagonal of its low-frequency squeeze damping C")
+    if given:
+        out["fmu_parameters"] = dict(given)
     return out
 
 

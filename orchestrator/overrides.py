@@ -85,3 +85,28 @@ def _typed(var, text: str, where: str, fmu_name: str):
     if not math.isfinite(number):
         raise UsageError(f"{where}: {var.name} of {fmu_name} is a Real parameter; give a finite number{unit}")
     return number
+
+
+
+def shared_parameters(assignments: list[str] | None, fmus: dict[str, Path], option: str) -> dict[str, dict]:
+    """{label: {name: typed value}} of ``NAME=VALUE`` texts for several bearing FMUs ({label: path}): each
+    assignment goes to every FMU that declares NAME as a parameter, typed by it (fmu_parameters); a name that
+    none of them declares is a UsageError naming the FMUs."""
+    declared = {label: {v.name for v in read_description(path).modelVariables if v.causality == "parameter"}
+                for label, path in fmus.items()}
+    out: dict[str, dict] = {label: {} for label in fmus}
+    seen = set()
+    for text in assignments or []:
+        name, sep, _ = (part.strip() for part in text.partition("="))
+        if not sep or not name:
+            raise UsageError(f"{option} {text!r}: write NAME=VALUE, e.g. {option} grid.nx=161")
+        if name in seen:
+            raise UsageError(f"{option}: {name} is given twice; give it once")
+        seen.add(name)
+        takers = [label for label, names in declared.items() if name in names]
+        if not takers:
+            raise UsageError(f"{option} {text!r}: none of the bearings ({', '.join(p.name for p in fmus.values())}) "
+                             f"has a parameter {name!r}")
+        for label in takers:
+            out[label].update(fmu_parameters([text], fmus[label], "bearing", option))
+    return out

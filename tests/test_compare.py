@@ -130,3 +130,29 @@ def test_a_bearing_that_fails_midway_is_compared_up_to_where_it_stopped(built_fm
     assert result["bearings"]["linear"]["status"] == "completed"
     assert result["reference"] is None
     assert "No `reynolds` run" in (tmp_path / "out" / "comparison.md").read_text()
+
+
+def test_bearing_parameters_reach_every_bearing_that_has_them_and_the_linearization(tmp_path, capsys):
+    """--bearing-parameter grid.nx, grid.ny, grid.scheme: the Reynolds run is on that grid and scheme, and the
+    linear bearing is linearized from the same Reynolds bearing (it starts at exactly the Reynolds run's static
+    attitude, which the default grid would miss by 0.1 nm); K_11 goes to the linear bearing alone; a name no
+    bearing has is refused naming the bearings."""
+    args = ["compare", "--bearings", "linear,reynolds", "--case", "I", "--t-end", "5e-6", "--out", str(tmp_path),
+            "--bearing-parameter", "grid.nx=41", "--bearing-parameter", "grid.ny=33",
+            "--bearing-parameter", "grid.scheme=power-law"]
+    assert main(args) == 0, capsys.readouterr().err
+    result = json.loads((tmp_path / "comparison.json").read_text())["bearings"]
+    film = {"grid.nx": 41, "grid.ny": 33, "grid.scheme": "power-law"}
+    assert result["reynolds"]["fmu_parameters"] == film and "fmu_parameters" not in result["linear"]
+    summaries = {b: json.loads((tmp_path / b / "I" / "summary.json").read_text()) for b in ("linear", "reynolds")}
+    assert summaries["reynolds"]["fmu_parameters"]["bearing"] == film
+    static = {b: read_csv(tmp_path / b / "I" / "timeseries.csv")["slider.flying_height"][0] for b in summaries}
+    assert static["linear"] == pytest.approx(static["reynolds"], rel=1e-9)
+    assert abs(static["reynolds"] - 10.988e-9) > 0.1e-9     # not the default grid's
+    assert main([*args, "--bearing-parameter", "K_11=2e6", "--t-end", "2e-6"]) == 0
+    assert json.loads((tmp_path / "linear" / "I" / "summary.json").read_text())["fmu_parameters"]["bearing"][
+        "K_11"] == 2e6
+    capsys.readouterr()
+    assert main([*args, "--bearing-parameter", "grid.shceme=power-law"]) == 2
+    assert "none of the bearings (LinearBearing.fmu, ReynoldsBearing.fmu) has a parameter 'grid.shceme'" in \
+        capsys.readouterr().err

@@ -102,3 +102,14 @@ def film_hdi(values: dict) -> tuple[GreenwoodWilliamson, Intermolecular]:
         return contact, Intermolecular(values["intermolecular.A"], values["intermolecular.B"])
     except HdiParameterError as exc:
         raise ValueError(str(exc)) from None
+
+
+def film_setup(values: dict, default: SliderDesign):
+    """The steady bearing (quasistatic.BearingSetup) of these parameter values; a ValueError naming the variable."""
+    from .quasistatic import BearingSetup   # here: the ReynoldsBearing FMU does not need the table's module
+
+    film_slip(values)
+    contact, intermolecular = film_hdi(values)
+    return BearingSetup(film_design(values, default), film_conditions(values),
+                        (int(values["grid.nx"]), int(values["grid.ny"])), values["bearing.slip"], contact,
+                        intermolecular, float(values["film.min_spacing"]), film_scheme(values))

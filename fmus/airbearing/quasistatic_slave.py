@@ -36,7 +36,7 @@ from pythonfmu.enums import Fmi2Status
 from ..contract import ATTITUDE_NAMES, BEARING, LOAD_NAMES, STATIC_ATTITUDE_NAMES, STATIC_LOAD_NAMES
 from ..fmi.slave import ContractSlave
 from ..fmi.variables import Var
-from .film_parameters import film_conditions, film_design, film_hdi, film_parameter_vars, film_scheme, film_slip
+from .film_parameters import film_parameter_vars, film_setup
 from .linear_slave import _ratio_unit
 from .quasistatic import TABLE_GRID, BearingSetup, LoadTable, QuasiStaticBearing, TableAxes, TableError, \
     cached_table, table_key
@@ -189,12 +189,7 @@ class QuasiStaticBearingSlave(ContractSlave):
         return table if table.key == table_key(setup, axes) else None
 
     def _setup(self) -> BearingSetup:
-        v = self.values
-        conditions = film_conditions(v)
-        film_slip(v)
-        contact, intermolecular = film_hdi(v)
-        return BearingSetup(film_design(v, _DEFAULT_DESIGN), conditions, (int(v["grid.nx"]), int(v["grid.ny"])),
-                            v["bearing.slip"], contact, intermolecular, float(v["film.min_spacing"]), film_scheme(v))
+        return film_setup(self.values, _DEFAULT_DESIGN)
 
     def _axes(self) -> TableAxes:
         v = self.values

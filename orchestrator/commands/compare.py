@@ -23,6 +23,9 @@ def register(subparsers) -> None:
     p.add_argument("--linear-defaults", action="store_true",
                    help="run the built-in linear bearing with its own default K and C instead of the Reynolds "
                         "bearing linearized at the case's static load")
+    p.add_argument("--bearing-parameter", action="append", default=None, metavar="NAME=VALUE",
+                   help="set a parameter on every bearing that has it, SI units, repeatable (e.g. grid.nx=161: the "
+                        "Reynolds and quasi-static bearings, and the Reynolds bearing the linear one is linearized from)")
     p.add_argument("--out", default="comparison", metavar="DIR", help="output folder (default ./comparison)")
     p.set_defaults(func=handle)
 
@@ -32,6 +35,7 @@ def handle(args) -> int:
     from ..cases import select
     from ..compare import compare, parse_bearings
     from ..errors import UsageError
+    from ..overrides import shared_parameters
     from ..run import RunSettings
 
     if args.case == "all":
@@ -42,8 +46,10 @@ def handle(args) -> int:
     settings = RunSettings(args.t_end, args.dt)
     bearings = parse_bearings(args.bearings)
     structure = resolve_fmu(args.structure or "structure", "--structure")
+    parameters = shared_parameters(args.bearing_parameter, {b.label: b.fmu for b in bearings}, "--bearing-parameter")
     result = compare(case, bearings, structure, settings, Path(args.out),
-                     linear_parameters=not args.linear_defaults, threshold=args.threshold)
+                     linear_parameters=not args.linear_defaults, threshold=args.threshold,
+                     bearing_parameters=parameters)
     for name, r in result["bearings"].items():
         if "min_clearance_m" in r:
             print(f"{name}: {r['status']}, clearance {r['min_clearance_m'] * 1e9:.2f}..{r['max_clearance_m'] * 1e9:.2f}"
