@@ -8,6 +8,7 @@ any bisection; the bracket the command finds must contain it.
 """
 from __future__ import annotations
 
+import csv
 import json
 import math
 from dataclasses import replace
@@ -87,8 +88,11 @@ def test_resistance_command_end_to_end(tmp_path, capsys, monkeypatch):
     args = ["resistance", "--widths", "3e-4,5e-4", "--case", "II", "--structure-model", "lumped-aluminum",
             "--sign", "negative", "--start", "0",
             "--t-after", "5e-4", "--g-min", "50", "--g-max", "1600", "--rtol", "0.05",
-            "--stiffness-factors", "1,4", "--stiffness-t-end", "2e-3", "--workers", "2", "--out", str(out)]
+            "--stiffness-factors", "1,4", "--stiffness-t-end", "2e-3", "--workers", "2", "--out", str(out),
+            "--bearing-parameter", "K_11=1.2e6"]   # the linear bearing's default: the same physics, in every run
     assert main(args) == 0
+    rows = list(csv.DictReader(open(out / "evaluations.csv")))
+    assert rows and all(float(r["fmu_parameters.bearing.K_11"]) == 1.2e6 for r in rows)
     curve = json.loads((out / "resistance_curve.json").read_text())["rows"]
     for name in ("resistance_curve.png", "resistance_curve.csv", "ramp_force_vs_base_stiffness.png",
                  "ramp_force_vs_base_stiffness.csv", "ramp_force_vs_base_stiffness.json", "evaluations.csv"):

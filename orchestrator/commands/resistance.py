@@ -17,6 +17,9 @@ def register(subparsers) -> None:
     p.add_argument("--widths", default="0.5e-3,1e-3,2e-3", metavar="S,S,...",
                    help="pulse widths, s (default 0.5e-3,1e-3,2e-3)")
     p.add_argument("--bearing", default="linear", help="linear, or the path of a bearing FMU meeting docs/interface.md")
+    p.add_argument("--bearing-parameter", action="append", default=None, metavar="NAME=VALUE",
+                   help="set a parameter of the bearing FMU in every run, as for run (repeatable); a sweep's "
+                        "bearing.NAME")
     p.add_argument("--case", default="III", help="base case of the curve: I, II or III (default III, with the ramp)")
     p.add_argument("--structure-model", default=None,
                    help="structure model of the curve's case (default: the case's; e.g. lumped-aluminum)")
@@ -84,6 +87,13 @@ def handle(args) -> int:
     code = code_version()
     sign = 1 if args.sign == "positive" else -1
     common = {"bearing": args.bearing, "dt_s": args.dt}
+    if args.bearing_parameter:
+        from ..build import resolve_fmu
+        from ..overrides import fmu_parameters
+
+        values = fmu_parameters(args.bearing_parameter, resolve_fmu(args.bearing, "--bearing"), "bearing",
+                                "--bearing-parameter")
+        common.update({f"bearing.{name}": value for name, value in values.items()})
     curve_base = {**common, "case": args.case, "sign": sign, "start_s": args.start}
     if args.structure_model:
         curve_base["structure_model"] = args.structure_model
