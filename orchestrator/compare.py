@@ -82,10 +82,10 @@ def _bearing_names() -> list[str]:
     return [name for name in RECIPES if name != "structure"]
 
 
-def linearized_reynolds(case: Case, film: dict | None = None) -> dict:
+def linearized_reynolds(case: Case, given: dict | None = None) -> dict:
     """LinearBearing parameters: the static attitude and K of the steady Reynolds bearing at the case's
-    load, and the diagonal of its low-frequency squeeze damping C; ``film`` the Reynolds bearing's parameters
-    that differ from the shipped defaults (fmus/airbearing/film_parameters.py names).
+    load, and the diagonal of its low-frequency squeeze damping C; that bearing has the film parameters
+    (fmus/airbearing/film_parameters.py names) among the values ``given``, the shipped defaults otherwise.
 
     Only C's diagonal: the full low-frequency C of the default ABS is not positive definite (its
     h-pitch coupling C12 C21 exceeds C11 C22; eigenvalue -7e-9 N m s/rad), so a linear bearing with
@@ -95,10 +95,11 @@ def linearized_reynolds(case: Case, film: dict | None = None) -> dict:
     from fmus.airbearing.film_parameters import film_parameter_vars, film_setup
     from fmus.airbearing.quasistatic import TABLE_GRID, BearingSetup, reynolds_reference
 
+    starts = {v.name: v.start for v in film_parameter_vars(TABLE_GRID)}
+    film = {name: value for name, value in (given or {}).items() if name in starts}
     if film:
         try:
-            setup = film_setup({**{v.name: v.start for v in film_parameter_vars(TABLE_GRID)}, **film},
-                               BearingSetup().design)
+            setup = film_setup({**starts, **film}, BearingSetup().design)
         except ValueError as exc:
             raise UsageError(f"--bearing-parameter: {exc}") from None
     else:
@@ -122,10 +123,10 @@ def compare(case: Case, bearings: list[BearingChoice], structure_fmu: Path, sett
     check_fmu(structure_fmu, "structure")
     runs, series = {}, {}
     given = bearing_parameters or {}
-    film = _film_values(given)
+    offered = {name: value for values in given.values() for name, value in values.items()}
     for choice in bearings:
         linearized = choice.builtin == "linear" and linear_parameters
-        params = {**(linearized_reynolds(case, film) if linearized else {}), **given.get(choice.label, {})}
+        params = {**(linearized_reynolds(case, offered) if linearized else {}), **given.get(choice.label, {})}
         started = time.perf_counter()
         try:
             summary = run_case(case, structure_fmu, choice.fmu, settings, out_dir / choice.label,
@@ -154,14 +155,6 @@ def compare(case: Case, bearings: list[BearingChoice], structure_fmu: Path, sett
     _write_csv(out_dir / "comparison.csv", runs, reference)
     (out_dir / "comparison.md").write_text(report(result))
     return result
-
-
-def _film_values(given: dict[str, dict]) -> dict:
-    """The film parameters (fmus/airbearing/film_parameters.py) among the values given to the bearings."""
-    from fmus.airbearing.film_parameters import film_parameter_vars
-
-    names = {v.name for v in film_parameter_vars((0, 0))}
-    return {name: value for values in given.values() for name, value in values.items() if name in names}
 
 
 def _bearing_summary(s: dict, summary: dict | None, error: str | None, choice: BearingChoice, wall: float,

@@ -45,10 +45,7 @@ def fmu_parameters(assignments: list[str] | None, fmu: Path, role: str, option: 
                         if v.causality == "parameter" and name not in CASE_SET[role])
     values = {}
     for text in assignments:
-        name, sep, value = (part.strip() for part in text.partition("="))
-        if not sep or not name:
-            example = parameters[0] if parameters else "NAME"
-            raise UsageError(f"{option} {text!r}: write NAME=VALUE, e.g. {option} {example}=VALUE")
+        name, value = _split(text, option, f"{parameters[0] if parameters else 'NAME'}=VALUE")
         if name in CASE_SET[role]:
             raise UsageError(f"{option} {text!r}: {name} is set from the case; change {CASE_SET[role][name]}")
         var = variables.get(name)
@@ -63,6 +60,14 @@ def fmu_parameters(assignments: list[str] | None, fmu: Path, role: str, option: 
             raise UsageError(f"{option}: {name} is given twice; give it once")
         values[name] = _typed(var, value, f"{option} {text!r}", fmu.name)
     return values
+
+
+def _split(text: str, option: str, example: str) -> tuple[str, str]:
+    """(NAME, VALUE) of a ``NAME=VALUE`` text, stripped; a UsageError showing ``example`` if it is not one."""
+    name, sep, value = (part.strip() for part in text.partition("="))
+    if not sep or not name:
+        raise UsageError(f"{option} {text!r}: write NAME=VALUE, e.g. {option} {example}")
+    return name, value
 
 
 def _typed(var, text: str, where: str, fmu_name: str):
@@ -87,26 +92,19 @@ def _typed(var, text: str, where: str, fmu_name: str):
     return number
 
 
-
 def shared_parameters(assignments: list[str] | None, fmus: dict[str, Path], option: str) -> dict[str, dict]:
     """{label: {name: typed value}} of ``NAME=VALUE`` texts for several bearing FMUs ({label: path}): each
     assignment goes to every FMU that declares NAME as a parameter, typed by it (fmu_parameters); a name that
     none of them declares is a UsageError naming the FMUs."""
     declared = {label: {v.name for v in read_description(path).modelVariables if v.causality == "parameter"}
                 for label, path in fmus.items()}
-    out: dict[str, dict] = {label: {} for label in fmus}
-    seen = set()
+    routed: dict[str, list[str]] = {label: [] for label in fmus}
     for text in assignments or []:
-        name, sep, _ = (part.strip() for part in text.partition("="))
-        if not sep or not name:
-            raise UsageError(f"{option} {text!r}: write NAME=VALUE, e.g. {option} grid.nx=161")
-        if name in seen:
-            raise UsageError(f"{option}: {name} is given twice; give it once")
-        seen.add(name)
+        name, _ = _split(text, option, "grid.nx=161")
         takers = [label for label, names in declared.items() if name in names]
         if not takers:
             raise UsageError(f"{option} {text!r}: none of the bearings ({', '.join(p.name for p in fmus.values())}) "
                              f"has a parameter {name!r}")
         for label in takers:
-            out[label].update(fmu_parameters([text], fmus[label], "bearing", option))
-    return out
+            routed[label].append(text)
+    return {label: fmu_parameters(texts, fmus[label], "bearing", option) for label, texts in routed.items()}
