@@ -283,7 +283,9 @@ def coupled_run(cases: list[str], grid: tuple[int, int], t_end: float, out: Path
 
 def _kernel_share(kernels: _KernelTimer, bearing_s: float, steps: int, solve_pair_s: float) -> dict:
     """The bearing's fmi2DoStep time per coupled step split into its kernels and the rest, in solve pairs of
-    part 1 (``solve_pair_s``), with the kernels' own in-run unit times."""
+    part 1 (``solve_pair_s``), with the kernels' own in-run unit times; and that time over the in-run solve pair
+    (numerator and denominator measured in the same seconds: on a noisy machine the steadier ratio, where
+    part 1's solve pair, measured a minute earlier alone, has come out at 0.43 and 0.89 ms on one day)."""
     out = {}
     for name in ("residual", "solve_pair"):
         n = max(kernels.calls[name], 1)
@@ -292,6 +294,8 @@ def _kernel_share(kernels: _KernelTimer, bearing_s: float, steps: int, solve_pai
         out[f"in_run_{name}s_per_coupled_step_over_solve_pair"] = kernels.seconds[name] / steps / solve_pair_s
     rest = bearing_s - kernels.seconds["residual"] - kernels.seconds["solve_pair"]
     out["in_run_rest_per_coupled_step_over_solve_pair"] = rest / steps / solve_pair_s
+    if kernels.calls["solve_pair"]:
+        out["bearing_per_coupled_step_over_in_run_solve_pair"] = bearing_s / steps / out["in_run_solve_pair_s"]
     return out
 
 
