@@ -1,0 +1,99 @@
+"""Hot cost of the pieces of one Reynolds bearing pass besides its kernels, as ratios to one solve pair.
+
+A pass of the ReynoldsBearing FMU (one fmi2DoStep) does, besides its residual evaluations and triangular-solve
+pairs: the film spacings of the end attitude (spacing_fields) and their half-face factors (face_film), the
+start attitude's nodal spacing (refresh rule 1), the sub-step rule's relative motion, and the loads the FMU
+writes (air film plus contact and intermolecular). cProfile's per-call overhead inflates such short calls
+(session 27's profile showed 25 us per nodal spacing; alone it takes about 10 us), so this script times them
+without a profiler, on the default grid at the flying state, each as a ratio to the solve pair timed in the
+same repeat. Medians over ``--number`` calls per repeat, then over ``--repeats``.
+
+    OPENBLAS_NUM_THREADS=1 python benchmarks/bench_pass_pieces.py [--grid NX NY] [--repeats 5] [--out FILE]
+
+Writes benchmarks/bench_pass_pieces.json (or --out).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import time
+from pathlib import Path
+
+import numpy as np
+
+from bench_reynolds_dynamic import default_grid
+from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
+from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, static_equilibrium
+from fmus.airbearing.reynolds.hdi import HdiModel
+from fmus.airbearing.reynolds.reynolds import TimeTerm
+from fmus.airbearing.reynolds.static import static_targets
+
+
+def _median_call(fn, number: int) -> float:
+    """Median wall time (s) of one call of fn over ``number`` calls."""
+    times = []
+    for _ in range(number):
+        t0 = time.perf_counter()
+        fn()
+        times.append(time.perf_counter() - t0)
+    return statistics.median(times)
+
+
+def pieces(tb: TransientBearing, state, dt: float) -> dict:
+    """Callables (name -> fn) of one pass's pieces at ``state``, and of its two kernels."""
+    b = tb.bearing
+    att = Attitude.from_array(state.attitude)
+    a = state.attitude
+    Hf, Hc, _ = b.spacing_fields(att)
+    film = b.face_film(Hf)
+    term = TimeTerm(b.sigma, 1.5 / (b.conditions.omega * dt), np.zeros(b.shape))
+    _, J = b.residual_jacobian(state.P, film, Hc, term)
+    lu = b.factorize(J)
+    R = np.ones(b.n_unknowns)
+    return {
+        "solve_pair": lambda: lu.solve(R),
+        "residual_evaluation": lambda: b.residual_jacobian(state.P, film, Hc, term, jacobian=False),
+        "spacing_fields": lambda: b.spacing_fields(att),
+        "face_film": lambda: b.face_film(Hf),
+        "nodal_spacing": lambda: b.cells.nodes.spacing(att),
+        "relative_motion": lambda: tb._relative_motion(1e-3 * a, a),
+        "loads": lambda: tb.loads(state),
+        "hdi_loads": lambda: tb.hdi.loads(att),
+        "attitude_from_array": lambda: Attitude.from_array(a),
+    }
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--grid", type=int, nargs=2, default=default_grid())
+    ap.add_argument("--repeats", type=int, default=5)
+    ap.add_argument("--number", type=int, default=500)
+    ap.add_argument("--out", type=Path, default=Path(__file__).with_name("bench_pass_pieces.json"))
+    args = ap.parse_args()
+    design = load_design()
+    bearing = FilmBearing(design, OperatingConditions(), grid=tuple(args.grid))
+    tb = TransientBearing(bearing, HdiModel(design, bearing.cells))
+    eq = static_equilibrium(tb, static_targets(design, 24.5e-3), initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+    dt = 1e-6
+    state = tb.start(eq.attitude, eq.P)
+    for _ in range(3):
+        state = tb.advance(state, eq.attitude, dt)
+    fns = pieces(tb, state, dt)
+    reps = []
+    for rep in range(args.repeats):
+        t = {name: _median_call(fn, args.number) for name, fn in fns.items()}
+        reps.append({**{f"{k}_s": v for k, v in t.items()},
+                     **{f"{k}_over_solve_pair": v / t["solve_pair"] for k, v in t.items() if k != "solve_pair"}})
+        print(f"repeat {rep + 1}/{args.repeats}: solve pair {1e6 * t['solve_pair']:.0f} us", flush=True)
+    out = {k: statistics.median(r[k] for r in reps) for k in reps[0]}
+    out.update(grid=list(args.grid), unknowns=bearing.n_unknowns, repeats=args.repeats, number=args.number)
+    for k in fns:
+        print(f"{k:22s} {1e6 * out[k + '_s']:8.1f} us" +
+              ("" if k == "solve_pair" else f"  {out[k + '_over_solve_pair']:.3f} solve pairs"))
+    args.out.write_text(json.dumps(out, indent=2) + "\n")
+    print(f"wrote {args.out}")
+
+
+if __name__ == "__main__":
+    main()
