@@ -197,12 +197,24 @@ def replay(tb: TransientBearing, counts: _Counts, state, schedule, passes: int, 
     return records
 
 
+def flying_equilibrium(tb: TransientBearing):
+    """The benchmarks' flying state: the static equilibrium of tb's bearing under the paper's 24.5 mN gram load."""
+    return static_equilibrium(tb, static_targets(tb.bearing.design, 24.5e-3), initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+
+
+def time_discrete_jacobian(bearing: FilmBearing, state, dt: float):
+    """(Hf, Hc, term, R, J) of a BDF2 sub-step of dt from ``state`` with a zero history term: the film spacings, the
+    time term, the residual and the Jacobian, through the class (an instrumented bearing does not count them)."""
+    Hf, Hc, _ = bearing.spacing_fields(Attitude.from_array(state.attitude))
+    term = TimeTerm(bearing.sigma, 1.5 / (bearing.conditions.omega * dt), np.zeros(bearing.shape))
+    R, J = type(bearing).residual_jacobian(bearing, state.P, Hf, Hc, term)
+    return Hf, Hc, term, R, J
+
+
 def solve_pair_time(tb: TransientBearing, state, dt: float) -> float:
     """Median time of one triangular-solve pair of the time-discrete Jacobian at ``state`` (sub-step dt)."""
     b = tb.bearing
-    Hf, Hc, _ = b.spacing_fields(Attitude.from_array(state.attitude))
-    term = TimeTerm(b.sigma, 1.5 / (b.conditions.omega * dt), np.zeros(b.shape))
-    R, J = type(b).residual_jacobian(b, state.P, Hf, Hc, term)
+    _, _, _, R, J = time_discrete_jacobian(b, state, dt)
     lu = type(b).factorize(b, J)
     times = []
     for _ in range(50):
@@ -240,7 +252,7 @@ def main() -> None:
     bearing = FilmBearing(design, OperatingConditions(), grid=tuple(args.grid))
     hdi = HdiModel(design, bearing.cells, GreenwoodWilliamson(), Intermolecular())
     probe = TransientBearing(bearing, hdi)
-    eq = static_equilibrium(probe, static_targets(design, 24.5e-3), initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+    eq = flying_equilibrium(probe)
     a_land, landing = landing_schedule(bearing)
     P_land = bearing.solve(Attitude.from_array(a_land)).P
     scenarios = {"flying": (eq.attitude.as_array(), eq.P, flying_schedule(eq), 3),

@@ -27,14 +27,13 @@ from pathlib import Path
 
 import numpy as np
 
+from bench_bearing_landing import flying_equilibrium, time_discrete_jacobian
 from bench_reynolds_dynamic import default_grid
 from orchestrator.build import build_fmu
 from orchestrator.fmu import Fmu
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
-from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, static_equilibrium
+from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing
 from fmus.airbearing.reynolds.hdi import HdiModel
-from fmus.airbearing.reynolds.reynolds import TimeTerm
-from fmus.airbearing.reynolds.static import static_targets
 
 
 def _median_call(fn, number: int) -> float:
@@ -52,10 +51,8 @@ def pieces(tb: TransientBearing, state, dt: float) -> dict:
     b = tb.bearing
     att = Attitude.from_array(state.attitude)
     a = state.attitude
-    Hf, Hc, _ = b.spacing_fields(att)
+    Hf, Hc, term, _, J = time_discrete_jacobian(b, state, dt)
     film = b.face_film(Hf)
-    term = TimeTerm(b.sigma, 1.5 / (b.conditions.omega * dt), np.zeros(b.shape))
-    _, J = b.residual_jacobian(state.P, film, Hc, term)
     lu = b.factorize(J)
     R = np.ones(b.n_unknowns)
     return {
@@ -95,7 +92,7 @@ def main() -> None:
     design = load_design()
     bearing = FilmBearing(design, OperatingConditions(), grid=tuple(args.grid))
     tb = TransientBearing(bearing, HdiModel(design, bearing.cells))
-    eq = static_equilibrium(tb, static_targets(design, 24.5e-3), initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+    eq = flying_equilibrium(tb)
     dt = 1e-6
     state = tb.start(eq.attitude, eq.P)
     for _ in range(3):

@@ -37,12 +37,11 @@ from pathlib import Path
 
 import numpy as np
 
-from bench_bearing_landing import flying_schedule, instrument, replay, uninstrument
+from bench_bearing_landing import (flying_equilibrium, flying_schedule, instrument, replay, time_discrete_jacobian,
+                                   uninstrument)
 from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
-from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, static_equilibrium
+from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing
 from fmus.airbearing.reynolds.hdi import HdiModel
-from fmus.airbearing.reynolds.reynolds import TimeTerm
-from fmus.airbearing.reynolds.static import static_targets
 from fmus.airbearing.reynolds_slave import ReynoldsBearingSlave
 
 
@@ -53,10 +52,8 @@ def default_grid() -> tuple[int, int]:
 
 def _timings(bearing, state, dt: float) -> dict:
     """Median times of one factorization, one triangular-solve pair and one residual of the time-discrete Jacobian."""
-    Hf, Hc, _ = bearing.spacing_fields(Attitude.from_array(state.attitude))
-    term = TimeTerm(bearing.sigma, 1.5 / (bearing.conditions.omega * dt), np.zeros(bearing.shape))
+    Hf, Hc, term, R, J = time_discrete_jacobian(bearing, state, dt)
     P = state.P
-    R, J = type(bearing).residual_jacobian(bearing, P, Hf, Hc, term)
     factor_times, solve_times, residual_times = [], [], []
     for _ in range(5):
         t1 = time.perf_counter()
@@ -94,8 +91,7 @@ def step_cost(grid: tuple[int, int], repeats: int = 3, passes: int = 3, steps: i
     bearing = FilmBearing(design, OperatingConditions(), grid=grid, scheme=scheme)
     hdi = HdiModel(design, bearing.cells)
     t0 = time.perf_counter()
-    eq = static_equilibrium(TransientBearing(bearing, hdi), static_targets(design, 24.5e-3),
-                            initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+    eq = flying_equilibrium(TransientBearing(bearing, hdi))
     static_time = time.perf_counter() - t0
     schedule = flying_schedule(eq, steps)
     reps = []

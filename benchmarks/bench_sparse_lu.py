@@ -26,19 +26,18 @@ from pathlib import Path
 import numpy as np
 import scipy.sparse.linalg as spla
 
-from fmus.airbearing.reynolds import Attitude, OperatingConditions, load_design
-from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing, static_equilibrium
+from bench_bearing_landing import flying_equilibrium
+from fmus.airbearing.reynolds import OperatingConditions, load_design
+from fmus.airbearing.reynolds.dynamic import FilmBearing, TransientBearing
 from fmus.airbearing.reynolds.hdi import HdiModel
 from fmus.airbearing.reynolds.reynolds import PANEL_SIZE, TimeTerm, _FillOrder
-from fmus.airbearing.reynolds.static import static_targets
 
 
 def jacobian(grid: tuple[int, int]):
     """(bearing, J, R) of one 1-us BDF2 sub-step at the static attitude, the steady pressure as the iterate."""
     design = load_design()
     bearing = FilmBearing(design, OperatingConditions(), grid=grid)
-    eq = static_equilibrium(TransientBearing(bearing, HdiModel(design, bearing.cells)),
-                            static_targets(design, 24.5e-3), initial=Attitude(11.2e-9, 105e-6, -3.5e-6))
+    eq = flying_equilibrium(TransientBearing(bearing, HdiModel(design, bearing.cells)))
     P = eq.P.ravel()
     Hf, Hc, _ = bearing.spacing_fields(eq.attitude)
     term = TimeTerm(bearing.sigma, 1.5 / (bearing.conditions.omega * 1e-6), (P * Hc.ravel()).reshape(bearing.shape))
